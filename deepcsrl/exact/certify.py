@@ -1,0 +1,248 @@
+"""Exact satisfaction probabilities: certify a controller strategy, and bound the optimum.
+
+A controller strategy is pure and memoryless on the k-copy product G* (its memory is the DRA
+state and the copy). Its **certified probability** is the probability that the play satisfies
+the LTL formula against the environment's worst response, computed from the model:
+
+1. fix the strategy: the environment's MDP remains;
+2. the formula holds iff some Rabin pair ``(C_i, B_i)`` of the automaton has ``Fin(C_i) &
+   Inf(B_i)``; its complement, the environment's goal, is the Streett condition
+   ``∀i: Inf(C_i) | Fin(B_i)``;
+3. end components where the environment can meet its Streett condition are found by
+   refinement (drop the ``B_i`` states of a component that has ``B_i`` but no ``C_i``, recompute
+   the end components inside), and the environment's best is the maximal probability of reaching
+   them; the certified probability is one minus that.
+
+Marks count only where the original game takes a step: at environment states and at controller
+states whose action is a game action. Dummy states and ε-switches are bookkeeping of the
+controller's memory, so a play that eventually only switches copies satisfies nothing.
+
+**Bounds on the optimum**: the certified probability of the discounted-optimal controller strategy
+is a lower bound at every state; the controller's best response (any strategy, by maximal end
+components) to the discounted-optimal environment strategy of each copy is an upper bound. The
+discounted-optimal strategies are optimal once the discounts are close enough to 1; when the bounds
+do not meet, :func:`optimum_bounds` tries tighter discounts.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from deepcsrl.errors import DeepCSRLError
+from deepcsrl.exact.discounted import DiscountedSolution, solve_discounted
+from deepcsrl.exact.mdp import MDP, end_components, max_reachability
+from deepcsrl.games.game import CONTROLLER, StochasticGame
+from deepcsrl.logic.automaton import RabinAutomaton
+from deepcsrl.product import DEFAULT_MAX_STATES, Discounts, ProductGame, build_product
+
+EXACT_TOLERANCE = 1e-9
+"""Bounds closer than this count as equal (the optimum is then exact)."""
+
+TIGHTER_DISCOUNTS = ((0.99, 0.9999, 0.999999), (0.999, 0.999999, 0.999999999))
+"""Discounts tried in turn by :func:`optimum_bounds`: the paper's ``(1-ε, 1-ε², 1-ε³)`` with
+``ε = 10⁻²``, then ``ε = 10⁻³`` (tighter makes the linear solves too ill-conditioned)."""
+
+
+def streett_winning_components(mdp: MDP, c_sets: np.ndarray, b_sets: np.ndarray) -> np.ndarray:
+    """States of end components that satisfy ``∀i: Inf(C_i) | Fin(B_i)``.
+
+    Args:
+        c_sets, b_sets: ``bool [n, k]``.
+
+    Returns:
+        ``bool [n]``: the union of the end components (inside the MDP) in which the player can
+        visit every state infinitely often and so meet the Streett condition.
+    """
+    winning = np.zeros(mdp.num_states, dtype=bool)
+    component, actions = end_components(mdp, np.ones(mdp.num_states, dtype=bool))
+    while True:
+        inside = component >= 0
+        if not inside.any():
+            return winning
+        ids, which = np.unique(component[inside], return_inverse=True)
+        has_b = np.zeros((len(ids), c_sets.shape[1]), dtype=bool)
+        has_c = np.zeros_like(has_b)
+        np.logical_or.at(has_b, which, b_sets[inside])
+        np.logical_or.at(has_c, which, c_sets[inside])
+        violated = has_b & ~has_c  # [m, k]
+        bad = violated.any(axis=1)
+        states = np.flatnonzero(inside)
+        winning[states[~bad[which]]] = True
+        if not bad.any():
+            return winning
+        # in each bad component, drop the B states of its first violated pair, and look again
+        pair = violated.argmax(axis=1)[which]
+        drop = b_sets[states, pair]
+        allowed = np.zeros(mdp.num_states, dtype=bool)
+        allowed[states[bad[which] & ~drop]] = True
+        component, actions = end_components(mdp, allowed, actions)
+
+
+def rabin_winning_components(mdp: MDP, c_sets: np.ndarray, b_sets: np.ndarray) -> np.ndarray:
+    """States of end components where ``∃i: Fin(C_i) & Inf(B_i)`` can be met: ``bool [n]``."""
+    winning = np.zeros(mdp.num_states, dtype=bool)
+    for i in range(c_sets.shape[1]):
+        component, _ = end_components(mdp, ~c_sets[:, i])
+        accepting = np.unique(component[(component >= 0) & b_sets[:, i]])
+        winning |= (component >= 0) & np.isin(component, accepting)
+    return winning
+
+
+def _check_strategy(product: ProductGame, strategy: np.ndarray, player: int) -> np.ndarray:
+    strategy = np.asarray(strategy, dtype=np.int64)
+    if strategy.shape != (product.num_states,):
+        raise DeepCSRLError(f"a strategy needs one action per product state, shape "
+                            f"[{product.num_states}], got {strategy.shape}")
+    states = np.flatnonzero(product.owner == player)
+    ok = (strategy[states] >= 0) & (strategy[states] < product.num_actions)
+    ok[ok] = product.action_mask[states[ok], strategy[states][ok]]
+    if not ok.all():
+        p = states[~ok][0]
+        raise DeepCSRLError(f"the strategy picks unavailable action {strategy[p]} in state {p} "
+                            f"({product.describe(p)})")
+    return strategy
+
+
+def certified_probability(product: ProductGame, strategy: np.ndarray) -> np.ndarray:
+    """Worst-case probability of satisfying the formula under a controller strategy.
+
+    Args:
+        strategy: ``int [P]``, the controller's action at each of its states (entries at
+            environment states are ignored).
+
+    Returns:
+        ``float64 [P]``: from each product state, the minimum over all environment strategies
+        (with any memory) of the probability that the play satisfies the formula.
+    """
+    strategy = _check_strategy(product, strategy, CONTROLLER)
+    controller = product.owner == CONTROLLER
+    mask = product.action_mask.copy()
+    mask[controller] = False
+    mask[np.flatnonzero(controller), strategy[controller]] = True
+    steps = ~product.is_dummy & ~(controller & product.is_epsilon(strategy))
+    mdp = MDP(product.successors, product.probabilities, mask)
+    # the environment maximizes the Streett complement ∀i: Inf(C_i) | Fin(B_i)
+    target = streett_winning_components(mdp, product.fin & steps[:, None],
+                                        product.inf & steps[:, None])
+    environment_wins, _ = max_reachability(mdp, target)
+    return np.clip(1.0 - environment_wins, 0.0, 1.0)
+
+
+def best_response_probability(product: ProductGame, strategy: np.ndarray) -> np.ndarray:
+    """Best probability of satisfying the formula against a fixed environment strategy.
+
+    The controller plays any strategy but never switches copies, so in copy ``c`` it faces the
+    environment strategy ``strategy(·, ·, c)``: a strategy of the original game with the DRA state
+    as memory. Returns ``float64 [P]`` (``nan`` at dummy states).
+    """
+    strategy = _check_strategy(product, strategy, 1 - CONTROLLER)
+    environment = product.owner != CONTROLLER
+    mask = product.action_mask.copy()
+    mask[:, product.num_game_actions:] &= product.is_dummy[:, None]  # no ε-switches
+    mask[environment] = False
+    mask[np.flatnonzero(environment), strategy[environment]] = True
+    mdp = MDP(product.successors, product.probabilities, mask)
+    target = rabin_winning_components(mdp, product.fin, product.inf)
+    values, _ = max_reachability(mdp, target)
+    return np.where(product.is_dummy, np.nan, values)
+
+
+def upper_bound_from_environment(product: ProductGame, strategy: np.ndarray) -> np.ndarray:
+    """Upper bound on the optimum at every real product state ``(s, q, i)``: the smallest best
+    response over the copies' environment strategies at ``(s, q)``. ``nan`` at dummies."""
+    response = best_response_probability(product, strategy)
+    upper = np.full(product.num_states, np.inf)
+    real = ~product.is_dummy
+    s, q = product.game_state, product.dra_state
+    for c in range(product.num_pairs):
+        index = product.encode(s, q, c)
+        known = real & (index >= 0)
+        upper[known] = np.minimum(upper[known], response[index[known]])
+    return np.where(real, upper, np.nan)
+
+
+@dataclass
+class BoundsAttempt:
+    """One solve at one set of discounts."""
+
+    discounts: Discounts
+    solution: DiscountedSolution
+    lower: np.ndarray
+    upper: np.ndarray
+    seconds: float
+
+    @property
+    def gap(self) -> float:
+        return float(np.nanmax(self.upper - self.lower))
+
+
+@dataclass
+class OptimumBounds:
+    """Certified bounds on the optimal satisfaction probability at every product state.
+
+    Attributes:
+        product: the product at the first discounts (all attempts share its state indices).
+        lower, upper: ``float64 [P]`` (``nan`` at dummy states); ``lower`` is achieved by a
+            strategy found, ``upper`` holds against every controller strategy.
+        attempts: every discount setting tried, in order.
+        certified_by: the discounts whose discounted-optimal strategy closed the gap, or None.
+    """
+
+    product: ProductGame
+    lower: np.ndarray
+    upper: np.ndarray
+    attempts: list[BoundsAttempt] = field(default_factory=list)
+    certified_by: Discounts | None = None
+
+    @property
+    def exact(self) -> bool:
+        """Whether lower and upper meet at every state (the optimum is known exactly)."""
+        return self.gap <= EXACT_TOLERANCE
+
+    @property
+    def gap(self) -> float:
+        return float(np.nanmax(self.upper - self.lower))
+
+    def at(self, state: int) -> tuple[float, float]:
+        return float(self.lower[state]), float(self.upper[state])
+
+
+def optimum_bounds(
+    game: StochasticGame,
+    automaton: RabinAutomaton,
+    discount_schedule: Sequence[Discounts | Sequence[float]] = TIGHTER_DISCOUNTS,
+    max_states: int = DEFAULT_MAX_STATES,
+    tolerance: float = EXACT_TOLERANCE,
+) -> OptimumBounds:
+    """Bounds on the optimum, tightening the discounts until they meet at every state.
+
+    Each attempt solves the discounted game, certifies its controller strategy (lower bound) and
+    answers its environment strategy with the controller's best response (upper bound). Bounds
+    from all attempts are combined state by state. Stops at the first attempt whose own bounds
+    meet everywhere to ``tolerance``.
+    """
+    schedule = [d if isinstance(d, Discounts) else Discounts(*d) for d in discount_schedule]
+    result: OptimumBounds | None = None
+    for discounts in schedule:
+        started = time.perf_counter()
+        product = build_product(game, automaton, discounts, max_states=max_states)
+        solution = solve_discounted(product)
+        lower = np.where(product.is_dummy, np.nan,
+                         certified_probability(product, solution.strategy))
+        upper = upper_bound_from_environment(product, solution.strategy)
+        attempt = BoundsAttempt(discounts, solution, lower, upper, time.perf_counter() - started)
+        if result is None:
+            result = OptimumBounds(product, lower.copy(), upper.copy())
+        else:
+            result.lower = np.fmax(result.lower, lower)
+            result.upper = np.fmin(result.upper, upper)
+        result.attempts.append(attempt)
+        if attempt.gap <= tolerance:
+            result.certified_by = discounts
+            break
+    assert result is not None, "the discount schedule is empty"
+    return result

@@ -1,0 +1,154 @@
+"""Sparse MDP building blocks on padded arrays: end components and maximal reachability.
+
+An MDP here is ``(successors [n, A, K], probabilities [n, A, K], mask [n, A])`` like a game's, with
+every state's choice made by one maximizing player (a strategy fixed elsewhere is a mask with one
+action). Everything is vectorized with numpy and scipy's sparse graph algorithms; no dense
+``n × n`` matrix is ever formed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import csr_matrix, identity
+from scipy.sparse.csgraph import breadth_first_order, connected_components
+from scipy.sparse.linalg import spsolve
+
+
+@dataclass(frozen=True)
+class MDP:
+    """Padded transition arrays; ``mask[p, a]`` says action ``a`` is available in ``p``."""
+
+    successors: np.ndarray
+    probabilities: np.ndarray
+    mask: np.ndarray
+
+    @property
+    def num_states(self) -> int:
+        return int(self.mask.shape[0])
+
+    def edges(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(source, target)`` of every positive-probability edge of the allowed ``actions``."""
+        used = actions[:, :, None] & (self.probabilities > 0)
+        sources = np.broadcast_to(np.arange(self.num_states)[:, None, None], used.shape)[used]
+        return sources, self.successors[used]
+
+    def stays_within(self, actions: np.ndarray, label: np.ndarray) -> np.ndarray:
+        """``bool [n, A]``: every successor of the action has the same ``label`` as its source
+        (``label < 0`` means outside everything)."""
+        same = (label[self.successors] == label[:, None, None]) | (self.probabilities <= 0)
+        return actions & same.all(axis=2) & (label >= 0)[:, None]
+
+
+def end_components(mdp: MDP, allowed: np.ndarray, actions: np.ndarray | None = None):
+    """Maximal end components of the sub-MDP on the ``allowed`` states.
+
+    Args:
+        allowed: ``bool [n]``.
+        actions: ``bool [n, A]`` to start from (default: ``mdp.mask``).
+
+    Returns:
+        ``(component [n], actions [n, A])``: component id of each state in some MEC (``-1``
+        otherwise, ids are arbitrary non-negative ints) and the actions that stay inside it.
+    """
+    n = mdp.num_states
+    actions = (mdp.mask if actions is None else actions) & allowed[:, None]
+    label = np.where(allowed, 0, -1)
+    while True:
+        actions = mdp.stays_within(actions, label)
+        alive = actions.any(axis=1)
+        sources, targets = mdp.edges(actions)
+        graph = csr_matrix((np.ones(len(sources), dtype=np.int8), (sources, targets)),
+                           shape=(n, n))
+        _, scc = connected_components(graph, directed=True, connection="strong")
+        new_label = np.where(alive, scc, -1)
+        new_actions = mdp.stays_within(actions, new_label)
+        if np.array_equal(new_actions, actions) and np.array_equal(new_label >= 0, label >= 0):
+            return new_label, new_actions
+        actions, label = new_actions, new_label
+
+
+def can_reach(mdp: MDP, target: np.ndarray, actions: np.ndarray | None = None) -> np.ndarray:
+    """``bool [n]``: states with a path to ``target`` using the given actions (graph reachability).
+    """
+    n = mdp.num_states
+    sources, targets = mdp.edges(mdp.mask if actions is None else actions)
+    # reversed graph plus a super-source (index n) pointing at every target state
+    goal = np.flatnonzero(target)
+    rows = np.concatenate([targets, np.full(len(goal), n)])
+    cols = np.concatenate([sources, goal])
+    graph = csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(n + 1, n + 1))
+    order = breadth_first_order(graph, n, directed=True, return_predecessors=False)
+    result = np.zeros(n + 1, dtype=bool)
+    result[order] = True
+    return result[:n]
+
+
+def _distance_to(mdp: MDP, target: np.ndarray) -> np.ndarray:
+    """Fewest steps from each state to ``target`` over the graph (``inf`` where unreachable)."""
+    n = mdp.num_states
+    distance = np.full(n, np.inf)
+    frontier = target.copy()
+    distance[frontier] = 0
+    sources, targets = mdp.edges(mdp.mask)
+    step = 0
+    while frontier.any():
+        step += 1
+        hit = frontier[targets]
+        newly = np.zeros(n, dtype=bool)
+        newly[sources[hit]] = True
+        newly &= np.isinf(distance)
+        distance[newly] = step
+        frontier = newly
+    return distance
+
+
+def evaluate_reachability(mdp: MDP, strategy: np.ndarray, target: np.ndarray,
+                          zero: np.ndarray) -> np.ndarray:
+    """Probability of reaching ``target`` under a pure strategy, given the states ``zero`` that
+    cannot reach it; the remaining states must reach ``target ∪ zero`` almost surely."""
+    n = mdp.num_states
+    values = target.astype(float)
+    maybe = np.flatnonzero(~target & ~zero)
+    if maybe.size == 0:
+        return values
+    succ = mdp.successors[maybe, strategy[maybe]]  # [m, K]
+    prob = mdp.probabilities[maybe, strategy[maybe]]  # [m, K]
+    position = np.full(n, -1)
+    position[maybe] = np.arange(maybe.size)
+    inside = (position[succ] >= 0) & (prob > 0)
+    rows = np.broadcast_to(np.arange(maybe.size)[:, None], succ.shape)
+    matrix = csr_matrix((prob[inside], (rows[inside], position[succ][inside])),
+                        shape=(maybe.size, maybe.size))
+    rhs = (prob * target[succ]).sum(axis=1)
+    values[maybe] = spsolve((identity(maybe.size, format="csc") - matrix).tocsc(), rhs)
+    return values
+
+
+def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
+                     max_iterations: int = 1000) -> tuple[np.ndarray, np.ndarray]:
+    """Maximal probability of reaching ``target`` from every state, by policy iteration.
+
+    The first strategy moves closer to the target (so it reaches target or a zero state almost
+    surely and its linear system is non-singular); strict improvements keep that property.
+
+    Returns:
+        ``(values [n], strategy [n])``.
+    """
+    zero = ~can_reach(mdp, target)
+    distance = _distance_to(mdp, target)
+    # strategy: an action with a successor one step closer (any available action elsewhere)
+    closer = (distance[mdp.successors] == (distance - 1)[:, None, None]) & (mdp.probabilities > 0)
+    closer = closer.any(axis=2) & mdp.mask
+    strategy = np.where(closer.any(axis=1), closer.argmax(axis=1), mdp.mask.argmax(axis=1))
+    for _ in range(max_iterations):
+        values = evaluate_reachability(mdp, strategy, target, zero)
+        q = (mdp.probabilities * values[mdp.successors]).sum(axis=2)
+        q = np.where(mdp.mask, q, -np.inf)
+        current = q[np.arange(mdp.num_states), strategy]
+        better = (q.max(axis=1) > current + tolerance) & ~target & ~zero
+        if not better.any():
+            return values, strategy
+        strategy = np.where(better, q.argmax(axis=1), strategy)
+    raise RuntimeError("max_reachability: policy iteration did not converge")
