@@ -1,0 +1,85 @@
+"""Certified probabilities agree with Storm's Pmin on the MDP a strategy induces."""
+
+import numpy as np
+import pytest
+from ltl_lasso import random_formula, to_text
+from storm_check import storm_pmin
+
+from deepcsrl.exact import certified_probability, solve_discounted
+from deepcsrl.games import CONTROLLER, adversary_game, game_from_transitions, load_map, robust_game
+from deepcsrl.logic import translate
+from deepcsrl.product import build_product
+
+PHI1 = "GF b & GF c & (FG d | FG e)"
+
+
+def random_game(rng, aps=("p", "q")):
+    """A small random game whose last three states are absorbing with labels {p}, {q}, {}, so
+    that probabilities strictly between 0 and 1 are common."""
+    n = int(rng.integers(5, 9))
+    transitions = {}
+    for s in range(n - 3):
+        for a in range(int(rng.integers(1, 4))):
+            targets = rng.choice(n, size=int(rng.integers(2, 4)), replace=False)
+            weights = rng.integers(1, 4, size=len(targets)).astype(float)
+            transitions[(s, a)] = dict(zip(targets.tolist(), (weights / weights.sum()).tolist()))
+    for s in range(n - 3, n):
+        transitions[(s, 0)] = {s: 1.0}
+    labels = [[ap for ap in aps if rng.random() < 0.5] for _ in range(n - 3)] + [["p"], ["q"], []]
+    owner = (rng.random(n) < 0.4).astype(int).tolist()
+    return game_from_transitions(aps, owner, transitions, labels)
+
+
+def random_strategy(rng, product, switch_probability=0.3):
+    strategy = np.zeros(product.num_states, dtype=np.int64)
+    for p in range(product.num_states):
+        allowed = np.flatnonzero(product.action_mask[p])
+        game_actions = allowed[allowed < product.num_game_actions]
+        if product.owner[p] == CONTROLLER and len(allowed) > len(game_actions) \
+                and rng.random() < switch_probability:
+            strategy[p] = rng.choice(allowed[allowed >= product.num_game_actions])
+        else:
+            strategy[p] = rng.choice(game_actions if len(game_actions) else allowed)
+    return strategy
+
+
+def compare(product, strategy, formula, tmp_path) -> np.ndarray:
+    """Our certified probabilities where Storm has a value; asserts they agree to 1e-6."""
+    ours = certified_probability(product, strategy)
+    storm = storm_pmin(product, strategy, formula, tmp_path)
+    checked = ~np.isnan(storm)
+    assert checked.any()
+    worst = np.abs(ours[checked] - storm[checked]).max()
+    assert worst <= 1e-6, f"{formula}: max difference {worst} from Storm"
+    return ours[checked]
+
+
+@pytest.mark.filterwarnings("ignore:no state of the game carries")
+def test_random_games_formulas_and_strategies(tmp_path):
+    rng = np.random.default_rng(11)
+    values, multi_pair = [], 0
+    templates = ["GF p", "FG q", "GF p & FG !q", "(GF p & FG q) | (GF q & FG !p)",
+                 "G(p -> F q)", "p U q", "F G p | G F q", "(GF p -> GF q) & (FG p | GF !q)"]
+    for case in range(36):
+        game = random_game(rng)
+        formula = templates[case % len(templates)] if case < 16 else to_text(
+            random_formula(rng, ["p", "q"], depth=3))
+        product = build_product(game, translate(formula))
+        multi_pair += product.num_pairs > 1
+        # odd cases: a random strategy (with random copy switches); even: the discounted optimum
+        strategy = random_strategy(rng, product) if case % 2 else solve_discounted(product).strategy
+        values.append(compare(product, strategy, formula, tmp_path))
+    values = np.concatenate(values)
+    assert len(values) > 200 and multi_pair >= 2
+    assert ((values > 1e-6) & (values < 1 - 1e-6)).sum() >= 30  # not only 0/1 answers
+
+
+@pytest.mark.parametrize("case", ["robust", "adversary"])
+def test_case_studies_with_their_discounted_optimal_strategies(case, tmp_path):
+    if case == "robust":
+        game, formula = robust_game(load_map("robust")).game, PHI1
+    else:
+        game, formula = adversary_game(load_map("adversary")).game, f"({PHI1}) & G !a"
+    product = build_product(game, translate(formula))
+    strategy = solve_discounted(product).strategy
+    compare(product, strategy, formula, tmp_path)

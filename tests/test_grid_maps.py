@@ -1,0 +1,75 @@
+"""Grid map files: the shipped case studies, the scaling family, and errors naming line/column."""
+
+import pytest
+
+from deepcsrl.games import GameError, adversary_family_map, load_map, parse_map
+
+GOOD = """name: tiny
+layout: |
+  ..#
+  .T.
+labels: |
+  {b} {} {}
+  {} {c,d} {}
+"""
+
+
+def test_robust_map_is_the_papers():
+    grid = load_map("robust")
+    assert (grid.rows, grid.cols) == (5, 5)
+    assert grid.kinds[0] == "..#.." and all(row == "....." for row in grid.kinds[1:])
+    assert [sorted(cell) for cell in grid.labels[0]] == [["b", "d"], ["c", "d"], [], ["b", "d"],
+                                                         ["c", "d"]]
+    assert all(cell == {"e"} for row in grid.labels[1:3] for cell in row)
+    assert [sorted(c) for c in grid.labels[3]] == [["e"], ["e"], [], ["e"], ["e"]]
+    assert [sorted(c) for c in grid.labels[4]] == [["e"], ["b", "e"], ["e"], ["c", "e"], ["e"]]
+
+
+def test_adversary_map_is_the_papers_and_the_family_at_size_5():
+    grid = load_map("adversary")
+    assert grid.kinds == ("..#..", "T.T.T", "#.#.#", ".....", ".....")
+    assert [sorted(c) for c in grid.labels[0]] == [["b", "d"], ["c", "d"], [], ["c", "d"],
+                                                   ["b", "d"]]
+    assert [sorted(c) for c in grid.labels[3]] == [["c", "e"], [], [], [], ["c", "e"]]
+    assert [sorted(c) for c in grid.labels[4]] == [["b", "e"], [], [], [], ["b", "e"]]
+    family = adversary_family_map(5)
+    assert family.kinds == grid.kinds and family.labels == grid.labels
+
+
+@pytest.mark.parametrize("size", [10, 20])
+def test_family_maps_grow(size):
+    grid = adversary_family_map(size)
+    assert (grid.rows, grid.cols) == (size, size)
+    assert grid.aps == ("b", "c", "d", "e")
+    assert sum(row.count("T") for row in grid.kinds) >= 6
+
+
+def test_good_map_parses():
+    grid = parse_map(GOOD)
+    assert grid.name == "tiny" and grid.kinds == ("..#", ".T.")
+    assert grid.labels[1][1] == {"c", "d"}
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        (GOOD.replace("  .T.\n", "  .T..\n"), "line 4: row has 4 cells"),
+        (GOOD.replace(".T.", ".X."), "line 4, column 4: unknown cell kind 'X'"),
+        (GOOD.replace("{} {c,d} {}", "{} {c,d} {} {e}"), "line 7, column 15: label for column 3"),
+        (GOOD.replace("{b} {} {}", "{b} c {}"), "line 6, column 7: label 'c' is not a set"),
+        (GOOD + "  {} {} {}\n", "line 8: labels for row 2"),
+        (GOOD.replace("{b}", "{b-x}"), "proposition 'b-x' is not a name"),
+        ("name: x\nlabels: |\n  {}\n", "missing 'layout:'"),
+        ("layout: [\n", "not valid YAML"),
+    ],
+)
+def test_bad_maps_name_line_and_column(text, message):
+    with pytest.raises(GameError, match=message):
+        parse_map(text, source="bad.yaml")
+
+
+def test_unknown_shipped_map_and_missing_file(tmp_path):
+    with pytest.raises(GameError, match="shipped maps: \\['adversary', 'robust'\\]"):
+        load_map("nonexistent")
+    with pytest.raises(GameError, match="cannot read map file"):
+        load_map(tmp_path / "missing.yaml")
