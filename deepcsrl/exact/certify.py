@@ -230,7 +230,9 @@ def optimum_bounds(
     for discounts in schedule:
         started = time.perf_counter()
         product = build_product(game, automaton, discounts, max_states=max_states)
-        solution = solve_discounted(product)
+        # warm start: the previous discounts' strategies are usually nearly optimal here too
+        solution = solve_discounted(product, initial_strategy=None if result is None
+                                    else result.attempts[-1].solution.strategy)
         lower = np.where(product.is_dummy, np.nan,
                          certified_probability(product, solution.strategy))
         upper = upper_bound_from_environment(product, solution.strategy)

@@ -13,9 +13,9 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import csr_matrix, identity
-from scipy.sparse.linalg import spsolve
+from scipy.sparse import csr_matrix
 
+from deepcsrl.exact import linear
 from deepcsrl.games.game import CONTROLLER
 from deepcsrl.product import ProductGame
 
@@ -51,8 +51,10 @@ def q_values(product: ProductGame, values: np.ndarray) -> np.ndarray:
     return np.where(product.action_mask, reward + discount * expected, np.nan)
 
 
-def evaluate_strategy(product: ProductGame, strategy: np.ndarray) -> np.ndarray:
-    """Discounted value of both players following ``strategy [P]`` (one action per state)."""
+def evaluate_strategy(product: ProductGame, strategy: np.ndarray,
+                      guess: np.ndarray | None = None) -> np.ndarray:
+    """Discounted value of both players following ``strategy [P]`` (one action per state);
+    ``guess`` (e.g. the previous strategy's values) speeds the iterative solver up."""
     P = product.num_states
     rows = np.arange(P)
     succ = product.successors[rows, strategy]  # [P, K]
@@ -62,7 +64,7 @@ def evaluate_strategy(product: ProductGame, strategy: np.ndarray) -> np.ndarray:
     matrix = csr_matrix(((discount[:, None] * prob)[used],
                          (np.broadcast_to(rows[:, None], succ.shape)[used], succ[used])),
                         shape=(P, P))
-    return spsolve((identity(P, format="csc") - matrix).tocsc(), reward)
+    return linear.solve_chain(matrix, reward, guess)
 
 
 def _backup(product: ProductGame, q: np.ndarray, controller: np.ndarray) -> np.ndarray:
@@ -77,26 +79,33 @@ def _greedy(product: ProductGame, q: np.ndarray, controller: np.ndarray) -> np.n
     return np.where(controller, best_max, best_min)
 
 
-def solve_discounted(product: ProductGame, tolerance: float = 1e-12, warm_sweeps: int = 100,
-                     max_iterations: int = 10_000) -> DiscountedSolution:
+def solve_discounted(product: ProductGame, tolerance: float = 1e-11, warm_sweeps: int = 100,
+                     max_iterations: int = 10_000,
+                     initial_strategy: np.ndarray | None = None) -> DiscountedSolution:
     """Values and optimal strategies of the discounted game by strategy iteration.
 
     Args:
         tolerance: an action replaces the current one only if it is better by more than this
             (guards against cycling on round-off).
         warm_sweeps: value-iteration sweeps whose greedy strategies start the iteration.
+        initial_strategy: start from these strategies instead (e.g. the solution at other
+            discounts); ``warm_sweeps`` is then ignored.
     """
     started = time.perf_counter()
     P = product.num_states
     rows = np.arange(P)
     controller = product.owner == CONTROLLER
-    values = value_iteration(product, warm_sweeps)
-    strategy = _greedy(product, q_values(product, values), controller)
+    if initial_strategy is not None:
+        strategy = np.asarray(initial_strategy, dtype=np.int64).copy()
+        values = None
+    else:
+        values = value_iteration(product, warm_sweeps)
+        strategy = _greedy(product, q_values(product, values), controller)
     solves = 0
     while True:
         # environment: policy iteration for its best response to the controller's strategy
         while True:
-            values = evaluate_strategy(product, strategy)
+            values = evaluate_strategy(product, strategy, guess=values)
             solves += 1
             q = q_values(product, values)
             current = q[rows, strategy]

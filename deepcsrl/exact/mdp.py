@@ -11,9 +11,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import csr_matrix, identity
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import breadth_first_order, connected_components
-from scipy.sparse.linalg import spsolve
+
+from deepcsrl.exact import linear
 
 
 @dataclass(frozen=True)
@@ -85,6 +86,20 @@ def can_reach(mdp: MDP, target: np.ndarray, actions: np.ndarray | None = None) -
     return result[:n]
 
 
+def reachable_from(mdp: MDP, sources: np.ndarray) -> np.ndarray:
+    """``bool [n]``: states reachable from the ``sources`` (``bool [n]``) with the MDP's actions."""
+    n = mdp.num_states
+    edge_sources, edge_targets = mdp.edges(mdp.mask)
+    starts = np.flatnonzero(sources)
+    rows = np.concatenate([edge_sources, np.full(len(starts), n)])
+    cols = np.concatenate([edge_targets, starts])
+    graph = csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(n + 1, n + 1))
+    order = breadth_first_order(graph, n, directed=True, return_predecessors=False)
+    result = np.zeros(n + 1, dtype=bool)
+    result[order] = True
+    return result[:n]
+
+
 def _distance_to(mdp: MDP, target: np.ndarray) -> np.ndarray:
     """Fewest steps from each state to ``target`` over the graph (``inf`` where unreachable)."""
     n = mdp.num_states
@@ -105,7 +120,7 @@ def _distance_to(mdp: MDP, target: np.ndarray) -> np.ndarray:
 
 
 def evaluate_reachability(mdp: MDP, strategy: np.ndarray, target: np.ndarray,
-                          zero: np.ndarray) -> np.ndarray:
+                          zero: np.ndarray, guess: np.ndarray | None = None) -> np.ndarray:
     """Probability of reaching ``target`` under a pure strategy, given the states ``zero`` that
     cannot reach it; the remaining states must reach ``target ∪ zero`` almost surely."""
     n = mdp.num_states
@@ -122,7 +137,7 @@ def evaluate_reachability(mdp: MDP, strategy: np.ndarray, target: np.ndarray,
     matrix = csr_matrix((prob[inside], (rows[inside], position[succ][inside])),
                         shape=(maybe.size, maybe.size))
     rhs = (prob * target[succ]).sum(axis=1)
-    values[maybe] = spsolve((identity(maybe.size, format="csc") - matrix).tocsc(), rhs)
+    values[maybe] = linear.solve_chain(matrix, rhs, None if guess is None else guess[maybe])
     return values
 
 
@@ -142,8 +157,9 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
     closer = (distance[mdp.successors] == (distance - 1)[:, None, None]) & (mdp.probabilities > 0)
     closer = closer.any(axis=2) & mdp.mask
     strategy = np.where(closer.any(axis=1), closer.argmax(axis=1), mdp.mask.argmax(axis=1))
+    values = None
     for _ in range(max_iterations):
-        values = evaluate_reachability(mdp, strategy, target, zero)
+        values = evaluate_reachability(mdp, strategy, target, zero, guess=values)
         q = (mdp.probabilities * values[mdp.successors]).sum(axis=2)
         q = np.where(mdp.mask, q, -np.inf)
         current = q[np.arange(mdp.num_states), strategy]

@@ -1,0 +1,36 @@
+# deepcsrl's root config. Pick an experiment with +exp=NAME (configs/exp/), or the parts:
+#   python scripts/solve.py game=adversary spec=phi2
+defaults:
+  - game: robust
+  - spec: phi1
+  - _self_
+
+seed: 0
+device: cpu            # cpu or cuda (learners; the exact solver always runs on the CPU)
+
+# The reward/discount scheme of the paper's Theorem 1: reward 1-gamma_b in B states, discount
+# gamma_b there, gamma_c in C states, gamma elsewhere. Needs 0 < gamma_c < gamma_b < gamma < 1.
+# The defaults are the paper's (1-eps, 1-eps^2, 1-eps^3 with eps = 0.01).
+discounts:
+  gamma_c: 0.99
+  gamma_b: 0.9999
+  gamma: 0.999999
+
+automaton:
+  max_states: 10000    # refuse LTL formulas whose deterministic Rabin automaton is larger
+
+product:
+  max_states: 20000000 # refuse products predicted to be larger (checked before building)
+
+solve:
+  # Discounts tried after the configured ones when the bounds on the optimum do not meet; the
+  # configured ones come first. Tighter than 1-1e-9 the linear solves lose precision.
+  tighter_discounts:
+    - [0.999, 0.999999, 0.999999999]
+  tolerance: 1.0e-9    # lower and upper bound closer than this count as equal
+
+hydra:
+  run:
+    dir: outputs/${hydra:job.name}/${now:%Y-%m-%d_%H-%M-%S}
+  job:
+    chdir: false

@@ -1,0 +1,39 @@
+"""Files written atomically: a crash mid-write leaves the previous version intact."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+
+def write_atomic(path: str | os.PathLike, write: Callable[[str], None]) -> Path:
+    """Call ``write(temporary_path)``, then move the result onto ``path`` in one step.
+
+    The temporary file lives in the same folder, so the final ``os.replace`` is atomic.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(handle)
+    try:
+        write(temporary)
+        os.replace(temporary, path)
+    except BaseException:
+        if os.path.exists(temporary):
+            os.unlink(temporary)
+        raise
+    return path
+
+
+def write_json(path: str | os.PathLike, data) -> Path:
+    """Write ``data`` as indented JSON, atomically."""
+
+    def dump(temporary: str) -> None:
+        with open(temporary, "w") as file:
+            json.dump(data, file, indent=2, allow_nan=False)
+            file.write("\n")
+
+    return write_atomic(path, dump)
