@@ -159,13 +159,15 @@ class ProductGame:
 
     def describe(self, state: int) -> str:
         s, q, c = (int(v) for v in self.decode(state))
-        kind = f"dummy for copy {c - self.num_pairs + 1}" if c >= self.num_pairs else f"copy {c + 1}"
+        k = self.num_pairs
+        kind = f"dummy for copy {c - k + 1}" if c >= k else f"copy {c + 1}"
         return f"game state {self.game.name(s)}, DRA state {q}, {kind}"
 
     def summary(self) -> str:
+        dummies = ", with dummies" if self.num_pairs > 1 else ""
         return (f"{self.num_states} product states ({self.game.num_states} game states × "
                 f"{self.automaton.num_states} DRA states × {self.num_pairs} copies, reachable "
-                f"part{', with dummies' if self.num_pairs > 1 else ''}), {self.num_actions} actions")
+                f"part{dummies}), {self.num_actions} actions")
 
 
 def game_letters(game: StochasticGame, automaton: RabinAutomaton) -> np.ndarray:

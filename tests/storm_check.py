@@ -4,7 +4,6 @@ Storm's ``Pmin=? [φ]`` on it."""
 from __future__ import annotations
 
 import numpy as np
-import stormpy
 from ltl_lasso import from_spot
 
 from deepcsrl.games import CONTROLLER
@@ -89,6 +88,7 @@ def storm_pmin(product, strategy, formula: str, tmp_path) -> np.ndarray:
     """Storm's Pmin of the formula from every product state whose DRA state is initial (nan
     elsewhere: Storm starts the formula afresh, we continue the automaton run)."""
     import spot
+    import stormpy
 
     text, state_of = induced_mdp(product, np.asarray(strategy))
     path = tmp_path / "induced.drn"
@@ -102,4 +102,6 @@ def storm_pmin(product, strategy, formula: str, tmp_path) -> np.ndarray:
 
 
 def model_check(model, prop):
+    import stormpy
+
     return stormpy.model_checking(model, prop).get_value_vector()

@@ -30,8 +30,8 @@ def adversary():
 
 def env_state_after(grid_game, cell, direction):
     game = grid_game.game
-    s = grid_game.state(cell)
-    (target,) = game.successors[s, "NSEW".index(direction)][game.probabilities[s, "NSEW".index(direction)] > 0]
+    s, a = grid_game.state(cell), "NSEW".index(direction)
+    (target,) = game.successors[s, a][game.probabilities[s, a] > 0]
     assert game.owner[target] == ENVIRONMENT
     return int(target)
 
@@ -81,7 +81,6 @@ def test_adversary_moves_and_turns(adversary):
 
 
 def test_adversary_traps_absorb_both_agents(adversary):
-    game = adversary.game
     s = adversary.state((1, 0), (1, 2))  # both in traps
     for a in range(4):
         assert distribution(adversary, s, a) == {((1, 0), (1, 2)): 1.0}

@@ -10,6 +10,8 @@ from deepcsrl.games import CONTROLLER, adversary_game, game_from_transitions, lo
 from deepcsrl.logic import translate
 from deepcsrl.product import build_product
 
+pytest.importorskip("stormpy", reason="the Storm cross-check needs the [verify] extra")
+
 PHI1 = "GF b & GF c & (FG d | FG e)"
 
 

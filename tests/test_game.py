@@ -31,10 +31,13 @@ def test_builds_padded_arrays():
 @pytest.mark.parametrize(
     "changes, message",
     [
-        ({"transitions": {(0, 0): {1: 0.7}, (1, 0): {0: 1.0}}}, "state 0, action left: probabilities sum to 0.7"),
-        ({"transitions": {(0, 0): {1: 1.5, 0: -0.5}, (1, 0): {0: 1.0}}}, "state 0, action left: negative"),
+        ({"transitions": {(0, 0): {1: 0.7}, (1, 0): {0: 1.0}}},
+         "state 0, action left: probabilities sum to 0.7"),
+        ({"transitions": {(0, 0): {1: 1.5, 0: -0.5}, (1, 0): {0: 1.0}}},
+         "state 0, action left: negative"),
         ({"transitions": {(0, 0): {1: 1.0}}}, "state 1 has no action"),
-        ({"transitions": {(0, 0): {5: 1.0}, (1, 0): {0: 1.0}}}, "state 0, action left: successor outside"),
+        ({"transitions": {(0, 0): {5: 1.0}, (1, 0): {0: 1.0}}},
+         "state 0, action left: successor outside"),
         ({"labels": [["p", "zz"], []]}, "state 0: unknown proposition 'zz'"),
         ({"owner": [CONTROLLER, 7]}, "state 1: owner must be"),
         ({"start": 3}, "start state 3"),

@@ -79,7 +79,8 @@ class StochasticGame:
             raise GameError(f"action_mask must have shape [S={S}, A], got {self.action_mask.shape}")
         A = self.action_mask.shape[1]
         if self.successors.ndim != 3 or self.successors.shape[:2] != (S, A):
-            raise GameError(f"successors must have shape [{S}, {A}, K], got {self.successors.shape}")
+            raise GameError(f"successors must have shape [{S}, {A}, K], "
+                            f"got {self.successors.shape}")
         if self.probabilities.shape != self.successors.shape:
             raise GameError("probabilities and successors must have the same shape")
         if self.labels.shape != (S,):
@@ -88,7 +89,8 @@ class StochasticGame:
             raise GameError(f"need {A} action names for each player")
         if not np.isin(self.owner, (CONTROLLER, ENVIRONMENT)).all():
             s = int(np.flatnonzero(~np.isin(self.owner, (CONTROLLER, ENVIRONMENT)))[0])
-            raise GameError(f"state {self.name(s)}: owner must be 0 (controller) or 1 (environment)")
+            raise GameError(f"state {self.name(s)}: owner must be 0 (controller) or 1 "
+                            "(environment)")
         no_action = ~self.action_mask.any(axis=1)
         if no_action.any():
             raise GameError(f"state {self.name(int(np.flatnonzero(no_action)[0]))} has no action")

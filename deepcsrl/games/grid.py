@@ -14,7 +14,8 @@ Dynamics:
   and to each perpendicular side w.p. 0.1. The controller moves the robot, then the environment
   moves the adversary. The label is the robot cell's, plus ``a`` when both share a cell.
 
-Moves into an obstacle or off the grid leave the agent in place; an agent in an absorbing cell stays.
+Moves into an obstacle or off the grid leave the agent in place; an agent in an absorbing cell
+stays.
 """
 
 from __future__ import annotations
@@ -177,7 +178,7 @@ def parse_map(text: str, source: str = "<map>") -> GridMap:
         raise GameError(f"{source}, line {line_no}: labels for row {len(kinds)}, but the layout "
                         f"has only {len(kinds)} rows")
     labels = []
-    for r, (line_no, column0, row) in enumerate(label_rows):
+    for line_no, column0, row in label_rows:
         cells = []
         for match in re.finditer(r"\S+", row):
             token = match.group()
@@ -351,7 +352,7 @@ def adversary_game(grid: GridMap, robot_start=(0, 3), adversary_start=(4, 1)) ->
     K = max(len(d) for row in moves for d in row)
     successors = np.zeros((S, len(DIRECTIONS), K), dtype=np.int64)
     probabilities = np.zeros((S, len(DIRECTIONS), K))
-    for f, cell in enumerate(cells):
+    for f in range(F):
         for a in range(len(DIRECTIONS)):
             for j, (target, p) in enumerate(moves[f][a].items()):
                 t = cell_index[target]

@@ -1,0 +1,121 @@
+"""A batched, on-device simulator of the product game: N plays step at once.
+
+The learner sees what a model-free learner may see: the current product state (and its
+components: game state, DRA state, copy), whose turn it is, which actions are available, and for
+each step the sampled successor with the reward and discount of the step. The reward and discount
+come from the automaton, which is known; the transition probabilities stay inside this class.
+
+Everything is a tensor gather on precomputed tables; there is no Python loop per play or per step.
+Episodes are truncated after ``max_steps`` steps and reset automatically inside :meth:`step`; a
+truncation is not a terminal state (learners bootstrap from ``next_state``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from deepcsrl.product import ProductGame
+
+
+@dataclass
+class Step:
+    """What one :meth:`BatchedProductEnv.step` returns; every field has shape ``[N]``.
+
+    Attributes:
+        next_state: the sampled successor of each play (bootstrap from it, even when truncated).
+        reward, discount: of the step just taken (float64; ε-switches: 0 and 1).
+        truncated: the episode hit ``max_steps``; ``state`` then is a fresh start.
+        state: where each play continues: ``next_state``, or the reset state where truncated.
+    """
+
+    next_state: torch.Tensor
+    reward: torch.Tensor
+    discount: torch.Tensor
+    truncated: torch.Tensor
+    state: torch.Tensor
+
+
+class BatchedProductEnv:
+    """``num_envs`` plays of a product game on ``device``.
+
+    Args:
+        product: the k-copy product game.
+        num_envs: plays stepped at once.
+        max_steps: episode length before truncation (the paper: 1000).
+        random_start: start episodes in uniformly random product states that are not ε-dummies
+            (the paper starts in random states); otherwise at the product's start state.
+        seed: seeds the sampling generator (same seed, same plays on one device).
+    """
+
+    def __init__(self, product: ProductGame, num_envs: int, max_steps: int = 1000,
+                 random_start: bool = True, device: str | torch.device = "cpu",
+                 seed: int | None = None) -> None:
+        if num_envs < 1 or max_steps < 1:
+            raise ValueError(f"need num_envs >= 1 and max_steps >= 1, got {num_envs}, {max_steps}")
+        self.device = torch.device(device)
+        self.num_envs, self.max_steps, self.random_start = num_envs, max_steps, random_start
+        self.num_states, self.num_actions = product.num_states, product.num_actions
+        self.num_game_actions = product.num_game_actions
+        tensor = lambda a, dtype: torch.tensor(np.asarray(a), dtype=dtype, device=self.device)  # noqa: E731
+        # successor tables: sample j with cumulative[p, a, j-1] <= u < cumulative[p, a, j]
+        self._successors = tensor(product.successors, torch.int64)  # [P, A*, K]
+        cumulative = np.cumsum(product.probabilities, axis=2)
+        cumulative[..., -1] = np.where(product.action_mask, 1.0, 0.0)  # no round-off gap at 1
+        self._cumulative = tensor(cumulative, torch.float64)
+        self._reward = tensor(product.reward, torch.float64)
+        self._discount = tensor(product.discount, torch.float64)
+        # what the learner may read about a state
+        self.owner = tensor(product.owner, torch.int64)  # [P], 0 controller, 1 environment
+        self.action_mask = tensor(product.action_mask, torch.bool)  # [P, A*]
+        self.game_state = tensor(product.game_state, torch.int64)
+        self.dra_state = tensor(product.dra_state, torch.int64)
+        self.copy = tensor(product.copy, torch.int64)
+        self._starts = tensor(np.flatnonzero(~product.is_dummy), torch.int64)
+        self._fixed_start = int(product.start)
+        self.generator = torch.Generator(device=self.device)
+        if seed is not None:
+            self.generator.manual_seed(int(seed))
+        self.state = torch.zeros(num_envs, dtype=torch.int64, device=self.device)
+        self.elapsed = torch.zeros(num_envs, dtype=torch.int64, device=self.device)
+
+    def _start_states(self, count: int) -> torch.Tensor:
+        if not self.random_start:
+            return torch.full((count,), self._fixed_start, dtype=torch.int64, device=self.device)
+        pick = torch.randint(len(self._starts), (count,), generator=self.generator,
+                             device=self.device)
+        return self._starts[pick]
+
+    def reset(self) -> torch.Tensor:
+        """Start every play afresh; returns the states ``[N]``."""
+        self.state = self._start_states(self.num_envs)
+        self.elapsed.zero_()
+        return self.state
+
+    def step(self, actions: torch.Tensor, check: bool = True) -> Step:
+        """Take ``actions [N]`` (they must be available: see :attr:`action_mask`) in every play.
+
+        ``check=False`` skips the availability check, which costs a device-to-host sync.
+        """
+        actions = actions.to(device=self.device, dtype=torch.int64)
+        state = self.state
+        if check and not bool(self.action_mask[state, actions].all()):
+            bad = int(torch.nonzero(~self.action_mask[state, actions])[0, 0])
+            raise ValueError(f"play {bad}: action {int(actions[bad])} is not available in "
+                             f"product state {int(state[bad])}")
+        u = torch.rand(self.num_envs, 1, generator=self.generator, device=self.device,
+                       dtype=torch.float64)
+        column = (self._cumulative[state, actions] <= u).sum(dim=1, keepdim=True)  # [N, 1]
+        next_state = self._successors[state, actions].gather(1, column).squeeze(1)
+        epsilon = actions >= self.num_game_actions
+        reward = torch.where(epsilon, 0.0, self._reward[state])
+        discount = torch.where(epsilon, 1.0, self._discount[state])
+        self.elapsed += 1
+        truncated = self.elapsed >= self.max_steps
+        # fresh starts are drawn for every play and used where truncated: no host sync
+        continuing = torch.where(truncated, self._start_states(self.num_envs), next_state)
+        self.elapsed = torch.where(truncated, 0, self.elapsed)
+        self.state = continuing
+        return Step(next_state, reward, discount, truncated, continuing)

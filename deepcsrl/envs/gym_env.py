@@ -1,0 +1,108 @@
+"""A Gymnasium view of one play of a product game, for single episodes and people's own agents.
+
+Observation: ``{"state": [game state, DRA state, copy, whose turn], "action_mask": [A*]}``
+(``whose turn``: 0 controller, 1 environment). The agent chooses for *both* players: at
+environment states it plays the adversary (a minimax learner needs both sides). Reward is the
+product's ``1 - γ_B`` on B states; the step's discount is in ``info["discount"]``. The game is
+infinite: ``terminated`` is always False and episodes are truncated after ``max_steps``.
+
+An unavailable action is replaced by the state's first available one and flagged in
+``info["invalid_action"]`` (Gymnasium's checker samples actions without masks).
+
+Registered as ``deepcsrl/ProductGame-v0``; make it with a product, or a game and a formula::
+
+    gymnasium.make("deepcsrl/ProductGame-v0", product=product)
+    gymnasium.make("deepcsrl/ProductGame-v0", game=game, formula="GF b & G !a")
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from deepcsrl.games.game import StochasticGame
+from deepcsrl.product import Discounts, ProductGame, build_product
+
+ENV_ID = "deepcsrl/ProductGame-v0"
+
+
+class ProductGameEnv(gym.Env):
+    """One play of a product game (see the module docstring)."""
+
+    metadata = {"render_modes": ["ansi"], "render_fps": 4}
+
+    def __init__(self, product: ProductGame | None = None, game: StochasticGame | None = None,
+                 formula: str | None = None, discounts: Discounts | None = None,
+                 max_steps: int = 1000, random_start: bool = False,
+                 render_mode: str | None = None) -> None:
+        if product is None:
+            if game is None or formula is None:
+                raise ValueError("ProductGameEnv needs product=..., or game=... and formula=...")
+            from deepcsrl.logic import translate
+
+            product = build_product(game, translate(formula), discounts)
+        self.product = product
+        self.max_steps, self.random_start, self.render_mode = max_steps, random_start, render_mode
+        p = product
+        self.observation_space = spaces.Dict({
+            "state": spaces.MultiDiscrete([p.game.num_states, p.automaton.num_states,
+                                           p.num_copies, 2]),
+            "action_mask": spaces.MultiBinary(p.num_actions),
+        })
+        self.action_space = spaces.Discrete(p.num_actions)
+        self._starts = np.flatnonzero(~p.is_dummy)
+        self._cumulative = np.cumsum(p.probabilities, axis=2)
+        self._state = p.start
+        self._elapsed = 0
+
+    def _observation(self) -> dict:
+        p, s = self.product, self._state
+        return {
+            "state": np.array([p.game_state[s], p.dra_state[s], p.copy[s], p.owner[s]],
+                              dtype=np.int64),
+            "action_mask": p.action_mask[s].astype(np.int8),
+        }
+
+    def _info(self, **extra) -> dict:
+        return {"product_state": int(self._state),
+                "action_mask": self.product.action_mask[self._state].copy(), **extra}
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        random_start = (options or {}).get("random_start", self.random_start)
+        self._state = int(self.np_random.choice(self._starts)) if random_start \
+            else self.product.start
+        self._elapsed = 0
+        return self._observation(), self._info()
+
+    def step(self, action):
+        p, s = self.product, self._state
+        action = int(action)
+        invalid = not (0 <= action < p.num_actions and p.action_mask[s, action])
+        if invalid:
+            action = int(np.flatnonzero(p.action_mask[s])[0])
+        reward, discount = p.reward_discount(s, action)
+        column = int(np.searchsorted(self._cumulative[s, action], self.np_random.random(),
+                                     side="right"))
+        column = min(column, p.successors.shape[2] - 1)
+        while p.probabilities[s, action, column] == 0:  # round-off past the last successor
+            column -= 1
+        self._state = int(p.successors[s, action, column])
+        self._elapsed += 1
+        truncated = self._elapsed >= self.max_steps
+        info = self._info(discount=float(discount), invalid_action=invalid)
+        return self._observation(), float(reward), False, truncated, info
+
+    def render(self):
+        if self.render_mode == "ansi":
+            return self.product.describe(self._state)
+        return None
+
+
+def register() -> None:
+    if ENV_ID not in gym.registry:
+        gym.register(id=ENV_ID, entry_point="deepcsrl.envs.gym_env:ProductGameEnv")
+
+
+register()

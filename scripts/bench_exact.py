@@ -1,0 +1,69 @@
+"""Build and solve times of the exact module on the case studies and the larger grids.
+
+    python scripts/bench_exact.py                 # robust, adversary, adversary family N = 10, 20
+    python scripts/bench_exact.py --sizes 10 25   # other family sizes (25: above a million states)
+
+Prints, per case: game/product sizes, seconds to build the product, to solve the discounted game
+and certify the bounds (all discount attempts), the optimum at the start, the largest bound gap,
+the peak resident memory so far, and the time as a ratio to the robust case run first in this
+process. Not a test: the figures depend on the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import time
+
+from deepcsrl.exact import optimum_bounds
+from deepcsrl.games import adversary_family_map, adversary_game, load_map, robust_game
+from deepcsrl.logic import translate
+from deepcsrl.product import build_product
+
+PHI1 = "GF b & GF c & (FG d | FG e)"
+PHI2 = f"({PHI1}) & G !a"
+
+
+def peak_gib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20  # KiB on Linux
+
+
+def cases(sizes):
+    yield "robust", lambda: robust_game(load_map("robust")), PHI1
+    yield "adversary", lambda: adversary_game(load_map("adversary")), PHI2
+    for n in sizes:
+        yield (f"adversary N={n}",
+               lambda n=n: adversary_game(adversary_family_map(n), (0, n - 2), (n - 1, 1)), PHI2)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", type=int, nargs="*", default=[10, 20])
+    args = parser.parse_args()
+    baseline = None
+    print(f"{'case':<16} {'game':>8} {'product':>9} {'build s':>8} {'solve s':>8} "
+          f"{'ratio':>7} {'optimum at start':>22} {'max gap':>9} {'peak GiB':>8}")
+    for name, make_game, formula in cases(args.sizes):
+        started = time.perf_counter()
+        grid = make_game()
+        automaton = translate(formula)
+        product = build_product(grid.game, automaton)
+        built = time.perf_counter() - started
+        started = time.perf_counter()
+        bounds = optimum_bounds(grid.game, automaton)
+        solved = time.perf_counter() - started
+        total = built + solved
+        baseline = baseline or total
+        low, high = bounds.at(bounds.product.start)
+        print(f"{name:<16} {grid.game.num_states:>8} {product.num_states:>9} {built:>8.2f} "
+              f"{solved:>8.2f} {total / baseline:>7.1f} {f'[{low:.6f}, {high:.6f}]':>22} "
+              f"{bounds.gap:>9.1e} {peak_gib():>8.2f}", flush=True)
+        for attempt in bounds.attempts:
+            print(f"{'':<16}   discounts {attempt.discounts.as_tuple()}: "
+                  f"{attempt.solution.iterations} linear solves, {attempt.seconds:.2f} s, "
+                  f"gap {attempt.gap:.1e}", flush=True)
+        del product, bounds
+
+
+if __name__ == "__main__":
+    main()

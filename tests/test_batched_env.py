@@ -1,0 +1,91 @@
+"""The batched torch environment: sampling frequencies, rewards, truncation, seeds, errors."""
+
+import numpy as np
+import pytest
+import torch
+
+from deepcsrl.envs import BatchedProductEnv
+from deepcsrl.games import load_map, robust_game
+from deepcsrl.logic import translate
+from deepcsrl.product import build_product
+
+
+@pytest.fixture(scope="module")
+def product():
+    game = robust_game(load_map("robust")).game
+    return build_product(game, translate("(GF b & FG d) | (GF c & FG e)"))  # k = 2
+
+
+def test_successors_follow_the_probabilities(product):
+    # an environment state of the robust game, action Both: 0.8 / 0.1 / 0.1
+    p = int(np.flatnonzero((product.owner == 1) & ~product.is_dummy
+                           & (product.probabilities[:, 1] > 0).sum(1).astype(bool)
+                           & ((product.probabilities[:, 1] > 0).sum(1) == 3))[0])
+    n = 200_000
+    env = BatchedProductEnv(product, n, seed=1)
+    env.reset()
+    env.state = torch.full((n,), p)
+    step = env.step(torch.ones(n, dtype=torch.int64))
+    counts = np.bincount(step.next_state.numpy(), minlength=product.num_states)
+    for target, probability in zip(product.successors[p, 1], product.probabilities[p, 1]):
+        sigma = np.sqrt(n * probability * (1 - probability))
+        assert abs(counts[target] - n * probability) < 5 * sigma + 1
+
+
+def test_rewards_discounts_and_epsilon_moves(product):
+    env = BatchedProductEnv(product, 64, seed=2)
+    state = torch.as_tensor(np.flatnonzero(product.in_b & (product.owner == 0))[:1].repeat(64))
+    env.reset()
+    env.state = state.clone()
+    game_action = torch.as_tensor(product.action_mask[state.numpy()].argmax(1))
+    step = env.step(game_action)
+    assert torch.allclose(step.reward, torch.full((64,), 1 - product.discounts.gamma_b,
+                                                  dtype=torch.float64))
+    assert torch.all(step.discount == product.discounts.gamma_b)
+    env.state = state.clone()
+    epsilon = torch.full((64,), product.num_game_actions + 1)
+    step = env.step(epsilon)
+    assert torch.all(step.reward == 0) and torch.all(step.discount == 1)
+    assert torch.all(torch.as_tensor(product.is_dummy)[step.next_state])
+
+
+def test_truncation_resets_but_keeps_the_true_successor(product):
+    env = BatchedProductEnv(product, 8, max_steps=3, random_start=False, seed=3)
+    env.reset()
+    for _ in range(3):
+        mask = env.action_mask[env.state].float()
+        before = env.state.clone()
+        step = env.step(torch.multinomial(mask, 1, generator=env.generator).squeeze(1))
+    assert step.truncated.all() and torch.all(env.elapsed == 0)
+    assert torch.all(step.state == product.start)  # continues from a fresh start
+    # the reported successor is a real successor of the state before the step
+    for b, n in zip(before.tolist(), step.next_state.tolist()):
+        assert n in product.successors[b][product.probabilities[b] > 0]
+    step = env.step(torch.multinomial(env.action_mask[env.state].float(), 1,
+                                      generator=env.generator).squeeze(1))
+    assert not step.truncated.any()
+
+
+def test_same_seed_same_plays(product):
+    def run(seed):
+        env = BatchedProductEnv(product, 16, seed=seed)
+        states = [env.reset().clone()]
+        for _ in range(20):
+            mask = env.action_mask[env.state].float()
+            states.append(env.step(torch.multinomial(mask, 1, generator=env.generator)
+                                   .squeeze(1)).state.clone())
+        return torch.stack(states)
+
+    assert torch.equal(run(5), run(5)) and not torch.equal(run(5), run(6))
+
+
+def test_starts_and_bad_actions(product):
+    env = BatchedProductEnv(product, 1000, random_start=True, seed=4)
+    starts = env.reset().numpy()
+    assert not product.is_dummy[starts].any() and len(np.unique(starts)) > 50
+    fixed = BatchedProductEnv(product, 10, random_start=False)
+    assert (fixed.reset().numpy() == product.start).all()
+    dummy = int(np.flatnonzero(product.is_dummy)[0])  # its only action is 0 (ε')
+    fixed.state = torch.full((10,), dummy)
+    with pytest.raises(ValueError, match=f"action 1 is not available in product state {dummy}"):
+        fixed.step(torch.ones(10, dtype=torch.int64))
