@@ -18,24 +18,41 @@ from scipy.sparse.linalg import bicgstab, spsolve
 RESIDUAL = 2e-15
 """Required max-norm residual of an iterative solve relative to ``max(1, |rhs|_inf)``."""
 
+RELAXED_RESIDUAL = 1e-13
+"""Accepted for systems too large for LU (values then carry errors of about 1e-13 / (1 - γ))."""
+
 ITERATIVE_FROM = 2_000
 """Systems at least this large try BiCGSTAB before LU."""
+
+DIRECT_UP_TO = 50_000
+"""Largest system LU is tried on after BiCGSTAB missed the strict residual."""
+
+RESTARTS = 3
 
 
 def solve_block(matrix: csr_matrix, rhs: np.ndarray, guess: np.ndarray | None = None,
                 max_iterations: int = 5_000) -> np.ndarray:
     """Solve ``matrix @ x = rhs`` (``matrix`` an M-matrix).
 
-    Large systems try BiCGSTAB from ``guess`` first (LU fill-in grows fast with size); LU is used
-    when that misses the residual and for everything small.
+    Systems of at least :data:`ITERATIVE_FROM` unknowns try BiCGSTAB from ``guess`` first (LU
+    fill-in grows fast with size), restarted from its own result when it stalls; LU is used when
+    that misses the residual, and for everything small. Above :data:`DIRECT_UP_TO` unknowns LU
+    would take hours, so a slightly looser residual (:data:`RELAXED_RESIDUAL`) is accepted.
     """
-    if matrix.shape[0] >= ITERATIVE_FROM:
+    n = matrix.shape[0]
+    if n >= ITERATIVE_FROM:
         scale = max(1.0, float(np.abs(rhs).max(initial=0.0)))
-        # BiCGSTAB may stop on a breakdown after it has converged: judge by the residual
-        x, _ = bicgstab(matrix, rhs, x0=guess, rtol=RESIDUAL / 10, atol=0.0,
-                        maxiter=max_iterations)
-        if np.isfinite(x).all() and np.abs(matrix @ x - rhs).max() <= RESIDUAL * scale:
-            return x
+        x = guess
+        for _ in range(RESTARTS):
+            # BiCGSTAB may stop on a breakdown after it has converged: judge by the residual
+            x, _ = bicgstab(matrix, rhs, x0=x, rtol=RESIDUAL / 10, atol=0.0,
+                            maxiter=max_iterations)
+            if not np.isfinite(x).all():
+                x = guess
+                break
+            residual = np.abs(matrix @ x - rhs).max() / scale
+            if residual <= RESIDUAL or (n > DIRECT_UP_TO and residual <= RELAXED_RESIDUAL):
+                return x
     return spsolve(matrix.tocsc(), rhs)
 
 

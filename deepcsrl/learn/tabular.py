@@ -1,0 +1,139 @@
+"""Tabular minimax-Q (the paper's Algorithm 1), vectorized over a batch of plays.
+
+Read top to bottom: each iteration, every play picks an ε-greedy action for whichever player owns
+its state (argmax of Q at controller states, argmin at environment states, among available
+actions), the batched environment samples successors, and the entries taken move toward
+
+    target = R(s, a) + Γ(s, a) · (max_a' Q(s', a') if s' is the controller's else min_a' Q(s', a'))
+
+with learning rate α. Reward and discount are the product's (``1-γ_B`` and ``γ_B`` on B, ``γ_C``
+on C, ``γ`` elsewhere; ε-switches 0 and 1). When several plays update the same entry in one
+iteration, the entry moves by α times the *mean* of their TD errors (one averaged update, the same
+as one play would make with the averaged target), so the effective step size does not depend on
+how many plays collide. ε and α fall linearly from their start to their end value over
+``total_steps`` environment steps (the paper: 0.5 → 0.05).
+
+The learner never reads transition probabilities: only the environment's samples and the known
+automaton-derived reward and discount.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from deepcsrl.envs.batched import BatchedProductEnv
+
+CONTROLLER = 0
+
+
+@dataclass
+class TabularConfig:
+    """Hyper-parameters of tabular minimax-Q (defaults: the paper's schedules)."""
+
+    total_steps: int = 50_000_000
+    """Environment steps over all plays."""
+    num_envs: int = 1024
+    """Plays stepped at once."""
+    episode_length: int = 1000
+    """Steps before an episode is truncated (not terminal) and restarts in a random state."""
+    epsilon_start: float = 0.5
+    epsilon_end: float = 0.05
+    alpha_start: float = 0.5
+    alpha_end: float = 0.05
+    q_init: float = 0.0
+    """Initial Q-value of every entry (1.0 is optimistic: values are probabilities)."""
+
+
+def greedy_actions(q: torch.Tensor, mask: torch.Tensor, owner: torch.Tensor) -> torch.Tensor:
+    """Argmax over available actions where ``owner`` is the controller, argmin elsewhere.
+
+    Shapes: ``q, mask [N, A]``, ``owner [N]`` → ``[N]``. Ties go to the lowest action index.
+    """
+    best_max = torch.where(mask, q, -torch.inf).argmax(dim=1)
+    best_min = torch.where(mask, q, torch.inf).argmin(dim=1)
+    return torch.where(owner == CONTROLLER, best_max, best_min)
+
+
+def state_values(q: torch.Tensor, mask: torch.Tensor, owner: torch.Tensor) -> torch.Tensor:
+    """``V(s) = max_a Q(s, a)`` at controller states, ``min_a`` elsewhere (available actions)."""
+    v_max = torch.where(mask, q, -torch.inf).amax(dim=1)
+    v_min = torch.where(mask, q, torch.inf).amin(dim=1)
+    return torch.where(owner == CONTROLLER, v_max, v_min)
+
+
+def linear_schedule(start: float, end: float, fraction: float) -> float:
+    return start + (end - start) * min(max(fraction, 0.0), 1.0)
+
+
+@dataclass
+class TabularLearner:
+    """The Q-table and the counters of a run (everything a checkpoint needs)."""
+
+    q: torch.Tensor  # [P, A*] float64
+    env_steps: int = 0
+
+    def strategy(self, env: BatchedProductEnv) -> np.ndarray:
+        """The greedy strategy of both players: ``int64 [P]``."""
+        states = torch.arange(env.num_states, device=env.device)
+        return greedy_actions(self.q, env.action_mask, env.owner[states]).cpu().numpy()
+
+
+def train_tabular(
+    env: BatchedProductEnv,
+    config: TabularConfig,
+    learner: TabularLearner | None = None,
+    on_iteration: Callable[[TabularLearner, dict], bool] | None = None,
+    log_every: int = 100,
+) -> TabularLearner:
+    """Run minimax-Q until ``config.total_steps`` environment steps.
+
+    Args:
+        learner: continue this run (from a checkpoint); a fresh Q-table otherwise.
+        on_iteration: called every ``log_every`` iterations with the learner and the latest
+            statistics (``epsilon``, ``alpha``, ``td_loss``); returning False stops the run.
+    """
+    device = env.device
+    P, A = env.num_states, env.num_actions
+    if learner is None:
+        q = torch.full((P, A), float(config.q_init), dtype=torch.float64, device=device)
+        learner = TabularLearner(q)
+        env.reset()
+    q = learner.q
+    iteration = 0
+    while learner.env_steps < config.total_steps:
+        fraction = learner.env_steps / config.total_steps
+        epsilon = linear_schedule(config.epsilon_start, config.epsilon_end, fraction)
+        alpha = linear_schedule(config.alpha_start, config.alpha_end, fraction)
+
+        # ε-greedy for whichever player owns each play's state
+        state = env.state
+        mask = env.action_mask[state]  # [N, A]
+        greedy = greedy_actions(q[state], mask, env.owner[state])
+        random = torch.multinomial(mask.to(torch.float64), 1, generator=env.generator)[:, 0]
+        explore = torch.rand(env.num_envs, generator=env.generator, device=device,
+                             dtype=torch.float64) < epsilon
+        action = torch.where(explore, random, greedy)
+
+        step = env.step(action, check=False)
+        nxt = step.next_state  # bootstrap from the true successor, also when truncated
+        target = step.reward + step.discount * state_values(q[nxt], env.action_mask[nxt],
+                                                            env.owner[nxt])
+        entry = state * A + action  # [N] flat index into q
+        td_error = target - q.view(-1)[entry]
+        # colliding plays: together they move the entry by α times their mean TD error
+        count = torch.zeros(P * A, dtype=torch.float64, device=device).index_add_(
+            0, entry, torch.ones_like(td_error))
+        q.view(-1).index_add_(0, entry, alpha * td_error / count[entry])
+
+        learner.env_steps += env.num_envs
+        iteration += 1
+        if on_iteration is not None and iteration % log_every == 0:
+            stats = {"epsilon": epsilon, "alpha": alpha,
+                     "td_loss": float((td_error ** 2).mean())}
+            if on_iteration(learner, stats) is False:
+                break
+    return learner

@@ -1,0 +1,63 @@
+"""Tabular minimax-Q: the target's max/min by owner, masks, and learning a tiny game exactly."""
+
+import numpy as np
+import pytest
+import torch
+
+from deepcsrl.envs import BatchedProductEnv
+from deepcsrl.exact import certified_probability, solve_discounted
+from deepcsrl.games import CONTROLLER, ENVIRONMENT, game_from_transitions
+from deepcsrl.learn import TabularConfig, train_tabular
+from deepcsrl.learn.tabular import greedy_actions, linear_schedule, state_values
+from deepcsrl.logic import translate
+from deepcsrl.product import Discounts, build_product
+
+
+def test_max_at_controller_min_at_environment_among_available_actions():
+    q = torch.tensor([[0.1, 0.9, 0.5], [0.1, 0.9, 0.5], [0.1, 0.9, 0.5]], dtype=torch.float64)
+    mask = torch.tensor([[True, True, True], [True, True, True], [True, False, True]])
+    owner = torch.tensor([CONTROLLER, ENVIRONMENT, CONTROLLER])
+    assert greedy_actions(q, mask, owner).tolist() == [1, 0, 2]
+    assert state_values(q, mask, owner).tolist() == [0.9, 0.1, 0.5]
+
+
+def test_schedules_are_linear_and_clamped():
+    assert linear_schedule(0.5, 0.05, 0.0) == 0.5
+    assert linear_schedule(0.5, 0.05, 0.5) == pytest.approx(0.275)
+    assert linear_schedule(0.5, 0.05, 2.0) == pytest.approx(0.05)
+
+
+def gamble():
+    C, E = CONTROLLER, ENVIRONMENT
+    return game_from_transitions(
+        ["b"], [C, E, C, C],
+        {(0, 0): {2: 0.6, 3: 0.4}, (0, 1): {1: 1.0}, (1, 0): {2: 1.0}, (1, 1): {3: 1.0},
+         (2, 0): {2: 1.0}, (3, 0): {3: 1.0}},
+        [[], [], ["b"], []])
+
+
+def test_learns_the_exact_discounted_values_of_a_tiny_game():
+    # short discounts so that a few thousand updates converge; the optimum (0.6, 'safe') holds
+    product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
+    env = BatchedProductEnv(product, 64, max_steps=20, seed=0)
+    config = TabularConfig(total_steps=64 * 4000, num_envs=64, alpha_start=0.5, alpha_end=0.0,
+                           epsilon_start=0.5, epsilon_end=0.5)
+    learner = train_tabular(env, config)
+    exact = solve_discounted(product)
+    learned = np.where(product.action_mask, learner.q.numpy(), np.nan)
+    assert np.nanmax(np.abs(learned - exact.q_values)) < 0.02
+    strategy = learner.strategy(env)
+    assert certified_probability(product, strategy)[product.start] == pytest.approx(0.6)
+
+
+def test_collisions_average_instead_of_adding():
+    # every play starts in s0 and takes action 0 ('safe'): 500 plays hit one entry at once
+    product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
+    env = BatchedProductEnv(product, 500, random_start=False, seed=1)
+    config = TabularConfig(total_steps=500, num_envs=500, alpha_start=1.0, alpha_end=1.0,
+                           epsilon_start=0.0, epsilon_end=0.0, q_init=1.0)
+    learner = train_tabular(env, config)
+    # with every V(next) = 1 the target is 0 + γ · 1; one averaged update with α = 1 lands on it
+    # (adding the 500 TD errors would give 1 + 500 · (0.95 - 1) = -24)
+    assert learner.q[product.start, 0].item() == pytest.approx(0.95)
+    assert learner.env_steps == 500
