@@ -3,6 +3,7 @@
 defaults:
   - game: robust
   - spec: phi1
+  - agent: tabular
   - _self_
 
 seed: 0
@@ -28,6 +29,14 @@ solve:
   tighter_discounts:
     - [0.999, 0.999999, 0.999999999]
   tolerance: 1.0e-9    # lower and upper bound closer than this count as equal
+
+train:
+  eval_every: 20000000        # env steps between certifications of the greedy strategy
+  log_every: 100              # iterations (of num_envs steps) between TensorBoard scalars
+  checkpoint_every_s: 180     # seconds between checkpoints (also written at the end)
+  resume: false               # continue from the run dir's checkpoint.pt
+  stop_after_steps: null      # stop early (as if interrupted) after this many env steps
+  figure_every_eval: true     # add the strategy figure to TensorBoard at every evaluation
 
 hydra:
   run:

@@ -45,8 +45,9 @@ def solve_block(matrix: csr_matrix, rhs: np.ndarray, guess: np.ndarray | None = 
         x = guess
         for _ in range(RESTARTS):
             # BiCGSTAB may stop on a breakdown after it has converged: judge by the residual
-            x, _ = bicgstab(matrix, rhs, x0=x, rtol=RESIDUAL / 10, atol=0.0,
-                            maxiter=max_iterations)
+            with np.errstate(over="ignore", invalid="ignore"):  # a diverging try is discarded
+                x, _ = bicgstab(matrix, rhs, x0=x, rtol=RESIDUAL / 10, atol=0.0,
+                                maxiter=max_iterations)
             if not np.isfinite(x).all():
                 x = guess
                 break

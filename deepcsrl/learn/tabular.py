@@ -103,7 +103,6 @@ def train_tabular(
         learner = TabularLearner(q)
         env.reset()
     q = learner.q
-    iteration = 0
     while learner.env_steps < config.total_steps:
         fraction = learner.env_steps / config.total_steps
         epsilon = linear_schedule(config.epsilon_start, config.epsilon_end, fraction)
@@ -130,7 +129,7 @@ def train_tabular(
         q.view(-1).index_add_(0, entry, alpha * td_error / count[entry])
 
         learner.env_steps += env.num_envs
-        iteration += 1
+        iteration = learner.env_steps // env.num_envs  # counts across resumed runs too
         if on_iteration is not None and iteration % log_every == 0:
             stats = {"epsilon": epsilon, "alpha": alpha,
                      "td_loss": float((td_error ** 2).mean())}

@@ -1,0 +1,10 @@
+# Tabular minimax-Q (the paper's Algorithm 1), vectorized over num_envs plays.
+name: tabular
+total_steps: 200000000   # environment steps over all plays
+num_envs: 4096           # plays stepped at once
+episode_length: 1000     # steps before truncation (not terminal); restarts in a random state
+epsilon_start: 0.5       # ε-greedy for both players, linear from start to end (the paper's)
+epsilon_end: 0.05
+alpha_start: 0.5         # learning rate, linear from start to end (the paper's)
+alpha_end: 0.05
+q_init: 0.0              # initial Q of every entry (1.0 is optimistic: values are probabilities)

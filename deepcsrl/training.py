@@ -1,0 +1,198 @@
+"""The train command's work: build from a config, learn, certify the greedy strategy every
+``train.eval_every`` steps with the exact module, log to TensorBoard, checkpoint, write results.
+
+Files in the run directory:
+
+* ``tensorboard/``: ``losses/td_loss``, ``charts/epsilon``, ``charts/SPS``, ``charts/q_start``,
+  ``eval/certified_probability`` (at the start state), ``eval/certified_grid_mean``, the strategy
+  figure, and the hyper-parameters.
+* ``checkpoint.pt`` (latest, atomic) and ``best_checkpoint.pt`` (best certified at the start).
+* ``train_result.json`` and ``strategy.png`` at the end.
+
+Core packages never import this module.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from deepcsrl.envs import BatchedProductEnv
+from deepcsrl.exact import certified_probability, optimum_bounds
+from deepcsrl.experiment import ConfigError, build_setup, discount_schedule, grid_table
+from deepcsrl.io import write_atomic, write_json
+from deepcsrl.learn.tabular import TabularConfig, TabularLearner, train_tabular
+from deepcsrl.product import build_product
+
+log = logging.getLogger(__name__)
+
+CHECKPOINT_VERSION = 1
+
+
+def _tabular_config(agent: DictConfig) -> TabularConfig:
+    fields = TabularConfig.__dataclass_fields__
+    unknown = sorted(set(agent) - set(fields) - {"name"})
+    if unknown:
+        raise ConfigError(f"unknown agent.{unknown[0]} for agent=tabular; known: {sorted(fields)}")
+    return TabularConfig(**{k: v for k, v in agent.items() if k in fields})
+
+
+def _grid_mean(table) -> float:
+    values = [v for row in table for v in row if v is not None]
+    return float(np.mean(values)) if values else float("nan")
+
+
+def _save_checkpoint(path: Path, learner: TabularLearner, env: BatchedProductEnv,
+                     extra: dict) -> None:
+    state = {
+        "version": CHECKPOINT_VERSION,
+        "q": learner.q.cpu(),
+        "env_steps": learner.env_steps,
+        "env_state": env.state.cpu(),
+        "env_elapsed": env.elapsed.cpu(),
+        "generator": env.generator.get_state(),
+        **extra,
+    }
+    write_atomic(path, lambda temporary: torch.save(state, temporary))
+
+
+def train(cfg: DictConfig, out_dir: str | Path) -> dict:
+    """Run the configured experiment's learner; returns what ``train_result.json`` holds."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    from deepcsrl.viz import plot_grid_strategy
+
+    if cfg.agent.name != "tabular":
+        raise ConfigError(f"agent={cfg.agent.name!r} is not available yet; use agent=tabular")
+    out_dir = Path(out_dir)
+    started = time.perf_counter()
+    torch.manual_seed(int(cfg.seed))
+    device = torch.device(cfg.device)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise ConfigError("device=cuda but no CUDA device is available; use device=cpu")
+    config = _tabular_config(cfg.agent)
+    checkpoint_path, best_path = out_dir / "checkpoint.pt", out_dir / "best_checkpoint.pt"
+    if cfg.train.resume and not checkpoint_path.exists():
+        raise ConfigError(f"train.resume=true but there is no {checkpoint_path}")
+    setup = build_setup(cfg)
+    product = build_product(setup.game, setup.automaton, setup.discounts,
+                            max_states=setup.max_product_states)
+    # the exact optimum, to judge the learned strategy against
+    bounds = optimum_bounds(setup.game, setup.automaton, discount_schedule(cfg),
+                            max_states=setup.max_product_states,
+                            tolerance=float(cfg.solve.tolerance))
+    optimum_grid = grid_table(setup.grid, bounds.product, bounds.lower)
+    env = BatchedProductEnv(product, config.num_envs, config.episode_length, random_start=True,
+                            device=device, seed=int(cfg.seed))
+
+    learner, best = None, {"certified_probability": -1.0, "env_steps": 0}
+    next_eval = int(cfg.train.eval_every)
+    history: list[dict] = []
+    if cfg.train.resume:
+        saved = torch.load(checkpoint_path, weights_only=False)
+        learner = TabularLearner(saved["q"].to(device), int(saved["env_steps"]))
+        env.state, env.elapsed = saved["env_state"].to(device), saved["env_elapsed"].to(device)
+        env.generator.set_state(saved["generator"])
+        best, next_eval, history = saved["best"], saved["next_eval"], saved["history"]
+        log.info("resumed from %s at %d env steps", checkpoint_path, learner.env_steps)
+
+    writer = SummaryWriter(str(out_dir / "tensorboard"))
+    last = {"time": time.perf_counter(), "steps": learner.env_steps if learner else 0,
+            "checkpoint": time.perf_counter()}
+    latest = {"certified": float("nan")}
+    stop_after = cfg.train.stop_after_steps
+
+    def evaluate(current: TabularLearner) -> dict:
+        strategy = current.strategy(env)
+        certified = certified_probability(product, strategy)
+        table = grid_table(setup.grid, product, certified)
+        return {"env_steps": current.env_steps, "strategy": strategy, "certified": certified,
+                "start": float(certified[product.start]), "grid": table,
+                "grid_mean": _grid_mean(table)}
+
+    def checkpoint_extra() -> dict:
+        return {"best": best, "next_eval": next_eval, "history": history}
+
+    def on_iteration(current: TabularLearner, stats: dict) -> bool:
+        nonlocal next_eval, best
+        now = time.perf_counter()
+        sps = (current.env_steps - last["steps"]) / max(now - last["time"], 1e-9)
+        last.update(time=now, steps=current.env_steps)
+        step = current.env_steps
+        writer.add_scalar("losses/td_loss", stats["td_loss"], step)
+        writer.add_scalar("charts/epsilon", stats["epsilon"], step)
+        writer.add_scalar("charts/alpha", stats["alpha"], step)
+        writer.add_scalar("charts/SPS", sps, step)
+        q_start = current.q[product.start][env.action_mask[product.start]].max().item()
+        writer.add_scalar("charts/q_start", q_start, step)
+        if step >= next_eval:
+            result = evaluate(current)
+            latest["certified"] = result["start"]
+            history.append({"env_steps": step, "certified_probability": result["start"],
+                            "certified_grid_mean": result["grid_mean"]})
+            writer.add_scalar("eval/certified_probability", result["start"], step)
+            writer.add_scalar("eval/certified_grid_mean", result["grid_mean"], step)
+            if result["start"] > best["certified_probability"]:
+                best = {"certified_probability": result["start"], "env_steps": step,
+                        "certified_grid_mean": result["grid_mean"]}
+                _save_checkpoint(best_path, current, env, checkpoint_extra())
+            next_eval += int(cfg.train.eval_every)
+        print(f"\r{step:>14,d} steps  {sps:>12,.0f} SPS  ε={stats['epsilon']:.3f}  "
+              f"q_start={q_start:.4f}  certified={latest['certified']:.4f}", end="",
+              file=sys.stderr, flush=True)
+        if now - last["checkpoint"] >= float(cfg.train.checkpoint_every_s):
+            _save_checkpoint(checkpoint_path, current, env, checkpoint_extra())
+            last["checkpoint"] = now
+        return stop_after is None or step < int(stop_after)
+
+    learner = train_tabular(env, config, learner, on_iteration, log_every=int(cfg.train.log_every))
+    print(file=sys.stderr)
+    _save_checkpoint(checkpoint_path, learner, env, checkpoint_extra())
+    final = evaluate(learner)
+    seconds = time.perf_counter() - started
+    start = product.start
+    result = {
+        "agent": cfg.agent.name,
+        "env_steps": learner.env_steps,
+        "seconds": seconds,
+        "sps": learner.env_steps / seconds,
+        "finished": learner.env_steps >= config.total_steps,
+        "discounts": dict(zip(("gamma_c", "gamma_b", "gamma"), setup.discounts.as_tuple())),
+        "start": {
+            "certified_probability": final["start"],
+            "optimum_lower": float(bounds.lower[bounds.product.start]),
+            "optimum_upper": float(bounds.upper[bounds.product.start]),
+            "q_value": float(learner.q[start][env.action_mask[start]].max()),
+        },
+        "best": best,
+        "grid": {"certified_probability": final["grid"], "optimum_lower": optimum_grid,
+                 "certified_mean": final["grid_mean"], "optimum_mean": _grid_mean(optimum_grid)},
+        "history": history,
+        "config": OmegaConf.to_container(cfg, resolve=True),
+    }
+    write_json(out_dir / "train_result.json", result)
+    figure = out_dir / "strategy.png"
+    optimum = result["start"]["optimum_lower"]
+    plot_grid_strategy(setup.grid, product, final["strategy"], final["certified"], figure,
+                       title=f"{cfg.agent.name} after {learner.env_steps:,} steps: certified "
+                             f"{final['start']:.4f} (optimum {optimum:.4f})")
+    if cfg.train.figure_every_eval:
+        import matplotlib.image
+
+        writer.add_image("eval/strategy", matplotlib.image.imread(figure)[..., :3],
+                         learner.env_steps, dataformats="HWC")
+    hparams = {f"agent.{k}": v for k, v in asdict(config).items()}
+    hparams.update({"seed": int(cfg.seed), **{f"discounts.{k}": v
+                                               for k, v in result["discounts"].items()}})
+    writer.add_hparams(hparams, {"final/certified_probability": final["start"],
+                                 "final/best_certified_probability": best["certified_probability"]},
+                       run_name=".")
+    writer.close()
+    return result

@@ -1,0 +1,68 @@
+"""scripts/train.py end to end with tiny budgets: files written, exact optimum reported, resume."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ["+exp=robust", "agent.total_steps=120000", "agent.num_envs=256", "train.log_every=10",
+        "train.eval_every=50000", "seed=3"]
+
+
+def train(run_dir, *overrides):
+    return subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "train.py"), *overrides,
+         f"hydra.run.dir={run_dir}"],
+        capture_output=True, text=True, timeout=300, cwd=ROOT)
+
+
+def test_writes_results_checkpoints_and_tensorboard(tmp_path):
+    result = train(tmp_path, *TINY)
+    assert result.returncode == 0, result.stderr
+    data = json.loads((tmp_path / "train_result.json").read_text())
+    assert data["agent"] == "tabular" and data["env_steps"] >= 120000 and data["finished"]
+    assert data["start"]["optimum_lower"] == pytest.approx(1.0)  # robust: optimum 1
+    assert data["start"]["optimum_upper"] == pytest.approx(1.0)
+    assert 0.0 <= data["start"]["certified_probability"] <= 1.0
+    assert len(data["grid"]["certified_probability"]) == 5
+    assert data["best"]["env_steps"] > 0 and len(data["history"]) >= 2
+    assert (tmp_path / "strategy.png").stat().st_size > 10_000
+    for name in ("checkpoint.pt", "best_checkpoint.pt"):
+        assert torch.load(tmp_path / name, weights_only=False)["q"].shape[0] > 0
+    events = list((tmp_path / "tensorboard").glob("events.out.tfevents.*"))
+    assert events
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    tags = set()
+    for event in events:
+        accumulator = EventAccumulator(str(event))
+        accumulator.Reload()
+        tags |= set(accumulator.Tags()["scalars"])
+    assert {"losses/td_loss", "charts/epsilon", "charts/SPS", "charts/q_start",
+            "eval/certified_probability"} <= tags
+
+
+def test_resume_gives_the_same_q_table_as_an_uninterrupted_run(tmp_path):
+    whole, parts = tmp_path / "whole", tmp_path / "parts"
+    assert train(whole, *TINY).returncode == 0
+    first = train(parts, *TINY, "train.stop_after_steps=50000")
+    assert first.returncode == 0, first.stderr
+    stopped = torch.load(parts / "checkpoint.pt", weights_only=False)
+    assert 50000 <= stopped["env_steps"] < 120000
+    second = train(parts, *TINY, "train.resume=true")
+    assert second.returncode == 0, second.stderr
+    a = torch.load(whole / "checkpoint.pt", weights_only=False)
+    b = torch.load(parts / "checkpoint.pt", weights_only=False)
+    assert a["env_steps"] == b["env_steps"]
+    assert torch.equal(a["q"], b["q"])
+
+
+def test_bad_configs_fail_clearly(tmp_path):
+    result = train(tmp_path, "+exp=robust", "+agent.nonsense=1")
+    assert result.returncode == 2 and "unknown agent.nonsense" in result.stderr
+    result = train(tmp_path / "fresh", "+exp=robust", "train.resume=true")
+    assert result.returncode == 2 and "no " in result.stderr and "checkpoint.pt" in result.stderr
