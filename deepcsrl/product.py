@@ -27,11 +27,10 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import breadth_first_order
 
 from deepcsrl.errors import DeepCSRLError
 from deepcsrl.games.game import CONTROLLER, ENVIRONMENT, StochasticGame
+from deepcsrl.graphs import reachable
 from deepcsrl.logic.automaton import RabinAutomaton
 
 PAPER_DISCOUNTS = (0.99, 0.9999, 0.999999)
@@ -242,14 +241,8 @@ def build_product(
             sources.append(base + k + c)
             targets.append(base + c)
     roots = (np.arange(S) * Q + automaton.initial) * C
-    # a super-root (index `full`) reaches every (s, q0, 0)
-    sources.append(np.full(S, full))
-    targets.append(roots)
-    graph = csr_matrix(
-        (np.ones(sum(len(x) for x in sources), dtype=np.int8),
-         (np.concatenate(sources), np.concatenate(targets))), shape=(full + 1, full + 1))
-    reached = breadth_first_order(graph, full, directed=True, return_predecessors=False)
-    kept = np.sort(reached[reached != full])
+    reached = reachable(full, np.concatenate(sources), np.concatenate(targets), roots)
+    kept = np.flatnonzero(reached)
     index = np.full(full, -1, dtype=np.int64)
     index[kept] = np.arange(len(kept))
 

@@ -12,9 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import breadth_first_order, connected_components
+from scipy.sparse.csgraph import connected_components
 
 from deepcsrl.exact import linear
+from deepcsrl.graphs import reachable
 
 
 @dataclass(frozen=True)
@@ -73,31 +74,15 @@ def end_components(mdp: MDP, allowed: np.ndarray, actions: np.ndarray | None = N
 def can_reach(mdp: MDP, target: np.ndarray, actions: np.ndarray | None = None) -> np.ndarray:
     """``bool [n]``: states with a path to ``target`` using the given actions (graph reachability).
     """
-    n = mdp.num_states
     sources, targets = mdp.edges(mdp.mask if actions is None else actions)
-    # reversed graph plus a super-source (index n) pointing at every target state
-    goal = np.flatnonzero(target)
-    rows = np.concatenate([targets, np.full(len(goal), n)])
-    cols = np.concatenate([sources, goal])
-    graph = csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(n + 1, n + 1))
-    order = breadth_first_order(graph, n, directed=True, return_predecessors=False)
-    result = np.zeros(n + 1, dtype=bool)
-    result[order] = True
-    return result[:n]
+    # backwards: from the target states along reversed edges
+    return reachable(mdp.num_states, targets, sources, np.flatnonzero(target))
 
 
 def reachable_from(mdp: MDP, sources: np.ndarray) -> np.ndarray:
     """``bool [n]``: states reachable from the ``sources`` (``bool [n]``) with the MDP's actions."""
-    n = mdp.num_states
     edge_sources, edge_targets = mdp.edges(mdp.mask)
-    starts = np.flatnonzero(sources)
-    rows = np.concatenate([edge_sources, np.full(len(starts), n)])
-    cols = np.concatenate([edge_targets, starts])
-    graph = csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(n + 1, n + 1))
-    order = breadth_first_order(graph, n, directed=True, return_predecessors=False)
-    result = np.zeros(n + 1, dtype=bool)
-    result[order] = True
-    return result[:n]
+    return reachable(mdp.num_states, edge_sources, edge_targets, np.flatnonzero(sources))
 
 
 def _distance_to(mdp: MDP, target: np.ndarray) -> np.ndarray:

@@ -1,12 +1,14 @@
 """Tabular minimax-Q (the paper's Algorithm 1), vectorized over a batch of plays.
 
-Read top to bottom: each iteration, every play picks an ε-greedy action for whichever player owns
+Read top to bottom: each iteration, every play takes ``rollout_length`` steps (1 in the paper);
+at each step it picks an ε-greedy action for whichever player owns
 its state (argmax of Q at controller states, argmin at environment states, among available
 actions), the batched environment samples successors, and the entries taken move toward
 
     target = R(s, a) + Γ(s, a) · (max_a' Q(s', a') if s' is the controller's else min_a' Q(s', a'))
 
-with learning rate α. Reward and discount are the product's (``1-γ_B`` and ``γ_B`` on B, ``γ_C``
+with learning rate α (with ``lam > 0``, a λ-return that runs on through greedy actions replaces
+the one-step bootstrap). Reward and discount are the product's (``1-γ_B`` and ``γ_B`` on B, ``γ_C``
 on C, ``γ`` elsewhere; ε-switches 0 and 1). When several plays update the same entry in one
 iteration, the entry moves by α times the *mean* of their TD errors (one averaged update, the same
 as one play would make with the averaged target), so the effective step size does not depend on
@@ -46,22 +48,27 @@ class TabularConfig:
     alpha_end: float = 0.05
     q_init: float = 0.0
     """Initial Q-value of every entry (1.0 is optimistic: values are probabilities)."""
+    rollout_length: int = 1
+    """Steps each play takes between updates (1: the paper's update after every step)."""
+    lam: float = 0.0
+    """λ of the returns over a rollout (0: one-step targets, the paper's). Returns only run on
+    through greedy actions of both players (Watkins); exploring players would bias them."""
 
 
 def greedy_actions(q: torch.Tensor, mask: torch.Tensor, owner: torch.Tensor) -> torch.Tensor:
     """Argmax over available actions where ``owner`` is the controller, argmin elsewhere.
 
-    Shapes: ``q, mask [N, A]``, ``owner [N]`` → ``[N]``. Ties go to the lowest action index.
+    Shapes: ``q, mask [..., A]``, ``owner [...]`` → ``[...]``. Ties go to the lowest action index.
     """
-    best_max = torch.where(mask, q, -torch.inf).argmax(dim=1)
-    best_min = torch.where(mask, q, torch.inf).argmin(dim=1)
+    best_max = torch.where(mask, q, -torch.inf).argmax(dim=-1)
+    best_min = torch.where(mask, q, torch.inf).argmin(dim=-1)
     return torch.where(owner == CONTROLLER, best_max, best_min)
 
 
 def state_values(q: torch.Tensor, mask: torch.Tensor, owner: torch.Tensor) -> torch.Tensor:
     """``V(s) = max_a Q(s, a)`` at controller states, ``min_a`` elsewhere (available actions)."""
-    v_max = torch.where(mask, q, -torch.inf).amax(dim=1)
-    v_min = torch.where(mask, q, torch.inf).amin(dim=1)
+    v_max = torch.where(mask, q, -torch.inf).amax(dim=-1)
+    v_min = torch.where(mask, q, torch.inf).amin(dim=-1)
     return torch.where(owner == CONTROLLER, v_max, v_min)
 
 
@@ -103,33 +110,57 @@ def train_tabular(
         learner = TabularLearner(q)
         env.reset()
     q = learner.q
+    N, T = env.num_envs, config.rollout_length
     while learner.env_steps < config.total_steps:
         fraction = learner.env_steps / config.total_steps
         epsilon = linear_schedule(config.epsilon_start, config.epsilon_end, fraction)
         alpha = linear_schedule(config.alpha_start, config.alpha_end, fraction)
 
-        # ε-greedy for whichever player owns each play's state
-        state = env.state
-        mask = env.action_mask[state]  # [N, A]
-        greedy = greedy_actions(q[state], mask, env.owner[state])
-        random = torch.multinomial(mask.to(torch.float64), 1, generator=env.generator)[:, 0]
-        explore = torch.rand(env.num_envs, generator=env.generator, device=device,
-                             dtype=torch.float64) < epsilon
-        action = torch.where(explore, random, greedy)
+        # --- act: T steps of ε-greedy play for whichever player owns each play's state
+        states, actions, greedy_taken, rewards, discounts, successors, cut = ([] for _ in range(7))
+        for _ in range(T):
+            state = env.state
+            mask = env.action_mask[state]  # [N, A]
+            greedy = greedy_actions(q[state], mask, env.owner[state])
+            random = torch.multinomial(mask.to(torch.float64), 1, generator=env.generator)[:, 0]
+            explore = torch.rand(N, generator=env.generator, device=device,
+                                 dtype=torch.float64) < epsilon
+            action = torch.where(explore, random, greedy)
+            step = env.step(action, check=False)
+            states.append(state)
+            actions.append(action)
+            greedy_taken.append(action == greedy)
+            rewards.append(step.reward)
+            discounts.append(step.discount)
+            successors.append(step.next_state)  # the true successor, also when truncated
+            cut.append(step.truncated)
 
-        step = env.step(action, check=False)
-        nxt = step.next_state  # bootstrap from the true successor, also when truncated
-        target = step.reward + step.discount * state_values(q[nxt], env.action_mask[nxt],
-                                                            env.owner[nxt])
-        entry = state * A + action  # [N] flat index into q
-        td_error = target - q.view(-1)[entry]
-        # colliding plays: together they move the entry by α times their mean TD error
+        # --- targets: λ-returns over greedy stretches (Watkins), one-step where λ = 0
+        successor = torch.stack(successors)  # [T, N]
+        bootstrap = state_values(q[successor], env.action_mask[successor], env.owner[successor])
+        targets = torch.empty(T, N, dtype=torch.float64, device=device)
+        following = bootstrap[-1]
+        for t in reversed(range(T)):
+            if t == T - 1 or config.lam == 0.0:
+                ahead = bootstrap[t]
+            else:
+                # the return may run on only while both players keep acting greedily and the
+                # episode was not cut; otherwise it bootstraps right after step t
+                run_on = greedy_taken[t + 1] & ~cut[t]
+                ahead = torch.where(run_on, (1 - config.lam) * bootstrap[t]
+                                    + config.lam * following, bootstrap[t])
+            targets[t] = rewards[t] + discounts[t] * ahead
+            following = targets[t]
+
+        # --- update: colliding entries move by α times their mean TD error
+        entry = (torch.stack(states) * A + torch.stack(actions)).view(-1)  # [T * N]
+        td_error = targets.view(-1) - q.view(-1)[entry]
         count = torch.zeros(P * A, dtype=torch.float64, device=device).index_add_(
             0, entry, torch.ones_like(td_error))
         q.view(-1).index_add_(0, entry, alpha * td_error / count[entry])
 
-        learner.env_steps += env.num_envs
-        iteration = learner.env_steps // env.num_envs  # counts across resumed runs too
+        learner.env_steps += N * T
+        iteration = learner.env_steps // (N * T)  # counts across resumed runs too
         if on_iteration is not None and iteration % log_every == 0:
             stats = {"epsilon": epsilon, "alpha": alpha,
                      "td_loss": float((td_error ** 2).mean())}
