@@ -16,7 +16,6 @@ from omegaconf import DictConfig, OmegaConf
 
 from deepcsrl.errors import DeepCSRLError
 from deepcsrl.exact import certified_probability, optimum_bounds
-from deepcsrl.exact.certify import OptimumBounds
 from deepcsrl.games import GridGame, adversary_family_map, adversary_game, load_map, robust_game
 from deepcsrl.games.grid import OBSTACLE
 from deepcsrl.io import write_json
@@ -189,7 +188,7 @@ def solve(cfg: DictConfig, out_dir: str | Path) -> dict:
     return summary
 
 
-def describe_solution(summary: dict, bounds: OptimumBounds | None = None) -> str:
+def describe_solution(summary: dict) -> str:
     """A readable summary of ``solve``'s result for the terminal."""
     s = summary
     lines = [

@@ -10,10 +10,14 @@ components of a round together in one block-diagonal sparse solve.
 
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 from scipy.sparse import csr_matrix, identity
 from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import bicgstab, spsolve
+
+log = logging.getLogger(__name__)
 
 RESIDUAL = 2e-15
 """Required max-norm residual of an iterative solve relative to ``max(1, |rhs|_inf)``."""
@@ -28,6 +32,10 @@ DIRECT_UP_TO = 50_000
 """Largest system LU is tried on after BiCGSTAB missed the strict residual."""
 
 RESTARTS = 3
+RESTARTS_LARGE = 10
+
+LAST_RESORT_RESIDUAL = 1e-10
+"""Accepted, with a warning, on systems too large for LU when nothing better is reached."""
 
 
 def solve_block(matrix: csr_matrix, rhs: np.ndarray, guess: np.ndarray | None = None,
@@ -37,24 +45,38 @@ def solve_block(matrix: csr_matrix, rhs: np.ndarray, guess: np.ndarray | None = 
     Systems of at least :data:`ITERATIVE_FROM` unknowns try BiCGSTAB from ``guess`` first (LU
     fill-in grows fast with size), restarted from its own result when it stalls; LU is used when
     that misses the residual, and for everything small. Above :data:`DIRECT_UP_TO` unknowns LU
-    would take hours, so a slightly looser residual (:data:`RELAXED_RESIDUAL`) is accepted.
+    would take hours and gigabytes, so BiCGSTAB keeps restarting and a looser residual is
+    accepted (:data:`RELAXED_RESIDUAL`, or with a warning :data:`LAST_RESORT_RESIDUAL`).
+
+    Raises:
+        RuntimeError: a system too large for LU on which BiCGSTAB does not converge.
     """
     n = matrix.shape[0]
-    if n >= ITERATIVE_FROM:
-        scale = max(1.0, float(np.abs(rhs).max(initial=0.0)))
-        x = guess
-        for _ in range(RESTARTS):
-            # BiCGSTAB may stop on a breakdown after it has converged: judge by the residual
-            with np.errstate(over="ignore", invalid="ignore"):  # a diverging try is discarded
-                x, _ = bicgstab(matrix, rhs, x0=x, rtol=RESIDUAL / 10, atol=0.0,
-                                maxiter=max_iterations)
-            if not np.isfinite(x).all():
-                x = guess
-                break
-            residual = np.abs(matrix @ x - rhs).max() / scale
-            if residual <= RESIDUAL or (n > DIRECT_UP_TO and residual <= RELAXED_RESIDUAL):
-                return x
-    return spsolve(matrix.tocsc(), rhs)
+    if n < ITERATIVE_FROM:
+        return spsolve(matrix.tocsc(), rhs)
+    large = n > DIRECT_UP_TO
+    scale = max(1.0, float(np.abs(rhs).max(initial=0.0)))
+    x, best, best_residual = guess, None, np.inf
+    for _ in range(RESTARTS_LARGE if large else RESTARTS):
+        # BiCGSTAB may stop on a breakdown after it has converged: judge by the residual
+        with np.errstate(over="ignore", invalid="ignore"):  # a diverging try is discarded
+            x, _ = bicgstab(matrix, rhs, x0=x, rtol=RESIDUAL / 10, atol=0.0,
+                            maxiter=max_iterations)
+        if not np.isfinite(x).all():
+            x = best if best is not None else guess
+            continue
+        residual = np.abs(matrix @ x - rhs).max() / scale
+        if residual < best_residual:
+            best, best_residual = x, residual
+        if residual <= RESIDUAL or (large and residual <= RELAXED_RESIDUAL):
+            return x
+    if not large:
+        return spsolve(matrix.tocsc(), rhs)
+    if best_residual <= LAST_RESORT_RESIDUAL:
+        log.warning("sparse solve of %d unknowns: relative residual %.1e only", n, best_residual)
+        return best
+    raise RuntimeError(f"sparse solve of {n} unknowns did not converge (relative residual "
+                       f"{best_residual:.1e}); too large for a direct solve")
 
 
 def solve_chain(chain: csr_matrix, reward: np.ndarray,
