@@ -105,6 +105,8 @@ def solve_discounted(product: ProductGame, tolerance: float = 1e-11, warm_sweeps
     while True:
         # environment: policy iteration for its best response to the controller's strategy
         while True:
+            if solves >= max_iterations:
+                raise RuntimeError(f"strategy iteration did not converge in {solves} solves")
             values = evaluate_strategy(product, strategy, guess=values)
             solves += 1
             q = q_values(product, values)
@@ -114,8 +116,6 @@ def solve_discounted(product: ProductGame, tolerance: float = 1e-11, warm_sweeps
             if not switch.any():
                 break
             strategy = np.where(switch, _greedy(product, q, controller), strategy)
-            if solves > max_iterations:
-                raise RuntimeError("strategy iteration did not converge")
         best = np.where(product.action_mask, q, -np.inf).max(axis=1)
         switch = controller & (best > current + tolerance)
         if not switch.any():
