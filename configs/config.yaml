@@ -8,6 +8,8 @@ defaults:
 
 seed: 0
 device: cpu            # cpu or cuda (learners; the exact solver always runs on the CPU)
+threads: 1             # torch CPU threads: the batched ops are small, one thread is fastest
+                       # (2 threads ran 4.5x slower next to another busy process); null = torch's
 
 # The reward/discount scheme of the paper's Theorem 1: reward 1-gamma_b in B states, discount
 # gamma_b there, gamma_c in C states, gamma elsewhere. Needs 0 < gamma_c < gamma_b < gamma < 1.

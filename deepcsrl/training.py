@@ -74,6 +74,8 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
     out_dir = Path(out_dir)
     started = time.perf_counter()
     torch.manual_seed(int(cfg.seed))
+    if cfg.get("threads") is not None:
+        torch.set_num_threads(int(cfg.threads))
     device = torch.device(cfg.device)
     if device.type == "cuda" and not torch.cuda.is_available():
         raise ConfigError("device=cuda but no CUDA device is available; use device=cpu")
