@@ -7,6 +7,7 @@ Core packages never import this module.
 from __future__ import annotations
 
 import logging
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,6 +46,16 @@ class Setup:
     @property
     def automaton(self):
         return self.translation.automaton
+
+
+def run_or_exit(command: str, work, *args):
+    """``work(*args)``; bad input (any :class:`DeepCSRLError`) ends the program with exit status
+    2 and one line naming the problem instead of a traceback."""
+    try:
+        return work(*args)
+    except DeepCSRLError as error:
+        print(f"{command}: {error}", file=sys.stderr)
+        sys.exit(2)
 
 
 def build_grid_game(game_cfg: DictConfig) -> GridGame:

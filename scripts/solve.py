@@ -4,24 +4,17 @@ Prints sizes, times, the value at the start and the certified interval; writes s
 strategy.png into the Hydra run directory (move it with hydra.run.dir=DIR).
 """
 
-import sys
-
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from deepcsrl.errors import DeepCSRLError
-from deepcsrl.experiment import describe_solution, solve
+from deepcsrl.experiment import describe_solution, run_or_exit, solve
 
 
 @hydra.main(version_base=None, config_path="../configs", config_name="config")
 def main(cfg: DictConfig) -> None:
     out_dir = HydraConfig.get().runtime.output_dir
-    try:
-        summary = solve(cfg, out_dir)
-    except DeepCSRLError as error:
-        print(f"solve.py: {error}", file=sys.stderr)
-        sys.exit(2)
+    summary = run_or_exit("solve.py", solve, cfg, out_dir)
     print(describe_solution(summary))
     print(f"wrote {out_dir}/solution.json and {out_dir}/strategy.png")
 

@@ -5,24 +5,19 @@ directory (hydra.run.dir=DIR moves it; train.resume=true continues the run found
 """
 
 import json
-import sys
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from deepcsrl.errors import DeepCSRLError
+from deepcsrl.experiment import run_or_exit
 from deepcsrl.training import train
 
 
 @hydra.main(version_base=None, config_path="../configs", config_name="config")
 def main(cfg: DictConfig) -> None:
     out_dir = HydraConfig.get().runtime.output_dir
-    try:
-        result = train(cfg, out_dir)
-    except DeepCSRLError as error:
-        print(f"train.py: {error}", file=sys.stderr)
-        sys.exit(2)
+    result = run_or_exit("train.py", train, cfg, out_dir)
     summary = {k: result[k] for k in ("agent", "env_steps", "seconds", "sps", "start", "best")}
     print(json.dumps(summary, indent=2))
     print(f"wrote {out_dir}/train_result.json, strategy.png, tensorboard/")

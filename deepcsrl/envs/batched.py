@@ -65,8 +65,11 @@ class BatchedProductEnv:
         cumulative = np.cumsum(product.probabilities, axis=2)
         cumulative[..., -1] = np.where(product.action_mask, 1.0, 0.0)  # no round-off gap at 1
         self._cumulative = tensor(cumulative, torch.float64)
-        self._reward = tensor(product.reward, torch.float64)
-        self._discount = tensor(product.discount, torch.float64)
+        # reward and discount of every (state, action), ε-switches included: the product's rule
+        reward, discount = product.reward_discount(np.arange(product.num_states)[:, None],
+                                                   np.arange(product.num_actions)[None, :])
+        self._reward = tensor(reward, torch.float64)  # [P, A*]
+        self._discount = tensor(discount, torch.float64)
         # what the learner may read about a state
         self.owner = tensor(product.owner, torch.int64)  # [P], 0 controller, 1 environment
         self.action_mask = tensor(product.action_mask, torch.bool)  # [P, A*]
@@ -109,9 +112,7 @@ class BatchedProductEnv:
                        dtype=torch.float64)
         column = (self._cumulative[state, actions] <= u).sum(dim=1, keepdim=True)  # [N, 1]
         next_state = self._successors[state, actions].gather(1, column).squeeze(1)
-        epsilon = actions >= self.num_game_actions
-        reward = torch.where(epsilon, 0.0, self._reward[state])
-        discount = torch.where(epsilon, 1.0, self._discount[state])
+        reward, discount = self._reward[state, actions], self._discount[state, actions]
         self.elapsed += 1
         truncated = self.elapsed >= self.max_steps
         # fresh starts are drawn for every play and used where truncated: no host sync

@@ -35,7 +35,7 @@ import numpy as np
 from deepcsrl.errors import DeepCSRLError
 from deepcsrl.exact.discounted import DiscountedSolution, solve_discounted
 from deepcsrl.exact.mdp import MDP, end_components, max_reachability
-from deepcsrl.games.game import CONTROLLER, StochasticGame
+from deepcsrl.games.game import CONTROLLER, ENVIRONMENT, StochasticGame
 from deepcsrl.logic.automaton import RabinAutomaton
 from deepcsrl.product import DEFAULT_MAX_STATES, Discounts, ProductGame, build_product
 
@@ -107,6 +107,17 @@ def _check_strategy(product: ProductGame, strategy: np.ndarray, player: int) -> 
     return strategy
 
 
+def fix_strategy(product: ProductGame, strategy: np.ndarray, player: int,
+                 mask: np.ndarray | None = None) -> np.ndarray:
+    """``bool [P, A*]``: ``mask`` (default the product's) with ``player``'s states allowed only
+    the action ``strategy`` picks there; the other player's states keep their actions."""
+    mask = (product.action_mask if mask is None else mask).copy()
+    states = np.flatnonzero(product.owner == player)
+    mask[states] = False
+    mask[states, strategy[states]] = True
+    return mask
+
+
 def certified_probability(product: ProductGame, strategy: np.ndarray) -> np.ndarray:
     """Worst-case probability of satisfying the formula under a controller strategy.
 
@@ -120,9 +131,7 @@ def certified_probability(product: ProductGame, strategy: np.ndarray) -> np.ndar
     """
     strategy = _check_strategy(product, strategy, CONTROLLER)
     controller = product.owner == CONTROLLER
-    mask = product.action_mask.copy()
-    mask[controller] = False
-    mask[np.flatnonzero(controller), strategy[controller]] = True
+    mask = fix_strategy(product, strategy, CONTROLLER)
     steps = ~product.is_dummy & ~(controller & product.is_epsilon(strategy))
     mdp = MDP(product.successors, product.probabilities, mask)
     # the environment maximizes the Streett complement ∀i: Inf(C_i) | Fin(B_i)
@@ -139,12 +148,10 @@ def best_response_probability(product: ProductGame, strategy: np.ndarray) -> np.
     environment strategy ``strategy(·, ·, c)``: a strategy of the original game with the DRA state
     as memory. Returns ``float64 [P]`` (``nan`` at dummy states).
     """
-    strategy = _check_strategy(product, strategy, 1 - CONTROLLER)
-    environment = product.owner != CONTROLLER
-    mask = product.action_mask.copy()
-    mask[:, product.num_game_actions:] &= product.is_dummy[:, None]  # no ε-switches
-    mask[environment] = False
-    mask[np.flatnonzero(environment), strategy[environment]] = True
+    strategy = _check_strategy(product, strategy, ENVIRONMENT)
+    no_switches = product.action_mask.copy()
+    no_switches[:, product.num_game_actions:] &= product.is_dummy[:, None]
+    mask = fix_strategy(product, strategy, ENVIRONMENT, no_switches)
     mdp = MDP(product.successors, product.probabilities, mask)
     target = rabin_winning_components(mdp, product.fin, product.inf)
     values, _ = max_reachability(mdp, target)

@@ -11,6 +11,7 @@ matplotlib.use("Agg")  # files only; no display needed
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from deepcsrl.exact.certify import fix_strategy  # noqa: E402
 from deepcsrl.exact.mdp import MDP, reachable_from  # noqa: E402
 from deepcsrl.games.game import CONTROLLER  # noqa: E402
 from deepcsrl.games.grid import ABSORBING, OBSTACLE, STEP, GridGame  # noqa: E402
@@ -23,9 +24,7 @@ def reachable_memory(product: ProductGame, strategy: np.ndarray) -> list[tuple[i
     """(DRA state, copy) pairs of controller states reachable from the start under the strategy
     (against every environment behaviour), in order."""
     controller = product.owner == CONTROLLER
-    mask = product.action_mask.copy()
-    mask[controller] = False
-    mask[np.flatnonzero(controller), strategy[controller]] = True
+    mask = fix_strategy(product, strategy, CONTROLLER)
     start = np.zeros(product.num_states, dtype=bool)
     start[product.start] = True
     reached = reachable_from(MDP(product.successors, product.probabilities, mask), start)
