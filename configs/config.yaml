@@ -3,7 +3,7 @@
 defaults:
   - game: robust
   - spec: phi1
-  - agent: tabular
+  - agent: deep         # or agent=tabular (the paper's Algorithm 1)
   - _self_
 
 seed: 0

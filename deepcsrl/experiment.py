@@ -120,6 +120,23 @@ def grid_table(grid: GridGame, product: ProductGame, values: np.ndarray,
     return table
 
 
+def configured_discounts_check(grid: GridGame, bounds, tolerance: float) -> dict:
+    """Is the discounted-optimal strategy at the configured (first) discounts optimal, at the
+    start, on every cell of the grid table, and at every state? Learning with these discounts
+    only makes sense where it is: a learner converging to that strategy is judged there."""
+    product = bounds.product
+    certified = bounds.attempts[0].lower  # certified probability of that strategy
+    real = ~product.is_dummy
+    gap = float(np.nanmax(bounds.upper[real] - certified[real]))
+    cells = [(c, u) for row_c, row_u in zip(grid_table(grid, product, certified),
+                                             grid_table(grid, product, bounds.upper))
+             for c, u in zip(row_c, row_u) if c is not None]
+    grid_gap = max((u - c for c, u in cells), default=0.0)
+    return {"at_start": bool(bounds.upper[product.start] - certified[product.start] <= tolerance),
+            "on_grid": bool(grid_gap <= tolerance), "everywhere": bool(gap <= tolerance),
+            "max_gap": gap, "max_grid_gap": float(grid_gap)}
+
+
 def solve(cfg: DictConfig, out_dir: str | Path) -> dict:
     """Solve the configured experiment exactly; write ``solution.json`` and ``strategy.png``.
 
@@ -139,10 +156,7 @@ def solve(cfg: DictConfig, out_dir: str | Path) -> dict:
     # which strategy to show: the one of the first attempt that certified, else the last
     shown = next((a for a in bounds.attempts if a.gap <= float(cfg.solve.tolerance)),
                  bounds.attempts[-1])
-    configured_certified = first.lower  # certified probability of the configured discounts'
     start = product.start
-    real = ~product.is_dummy
-    config_gap = float(np.nanmax(bounds.upper[real] - configured_certified[real]))
     summary = {
         "experiment": {"game": OmegaConf.to_container(cfg.game), "formula": str(cfg.spec.formula)},
         "automaton": {
@@ -168,14 +182,8 @@ def solve(cfg: DictConfig, out_dir: str | Path) -> dict:
         "certified_by": list(bounds.certified_by.as_tuple()) if bounds.certified_by else None,
         "exact": bounds.exact,
         "gap": bounds.gap,
-        # Is the discounted-optimal strategy at the configured discounts optimal? (Learning with
-        # these discounts only makes sense if it is.)
-        "configured_discounts_optimal": {
-            "at_start": bool(abs(bounds.upper[start] - configured_certified[start])
-                             <= float(cfg.solve.tolerance)),
-            "everywhere": bool(config_gap <= float(cfg.solve.tolerance)),
-            "max_gap": config_gap,
-        },
+        "configured_discounts_optimal": configured_discounts_check(
+            setup.grid, bounds, float(cfg.solve.tolerance)),
         "start": {
             "state": product.describe(start),
             "discounted_value": float(first.solution.values[start]),
@@ -224,6 +232,7 @@ def describe_solution(summary: dict) -> str:
         lines.append(f"certified by (γ_C, γ_B, γ) = {tuple(s['certified_by'])}")
     check = s["configured_discounts_optimal"]
     lines.append(f"configured discounts' strategy optimal: at start {check['at_start']}, "
+                 f"on the grid {check['on_grid']} (max gap {check['max_grid_gap']:.2e}), "
                  f"everywhere {check['everywhere']} (max gap {check['max_gap']:.2e})")
     lines.append(f"seconds      {s['seconds']:.2f}")
     return "\n".join(lines)

@@ -26,22 +26,53 @@ from omegaconf import DictConfig, OmegaConf
 
 from deepcsrl.envs import BatchedProductEnv
 from deepcsrl.exact import certified_probability, optimum_bounds
-from deepcsrl.experiment import ConfigError, build_setup, discount_schedule, grid_table
+from deepcsrl.experiment import (
+    ConfigError,
+    build_setup,
+    configured_discounts_check,
+    discount_schedule,
+    grid_table,
+)
 from deepcsrl.io import write_atomic, write_json
+from deepcsrl.learn.deep import DeepConfig, DeepLearner, train_deep
+from deepcsrl.learn.networks import grid_game_features, one_hot_game_features
 from deepcsrl.learn.tabular import TabularConfig, TabularLearner, train_tabular
 from deepcsrl.product import build_product
 
 log = logging.getLogger(__name__)
 
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 2
+
+# agent name -> (its config dataclass, its training function)
+AGENTS = {"tabular": (TabularConfig, train_tabular), "deep": (DeepConfig, train_deep)}
+ENCODINGS = ("one_hot", "grid")
 
 
-def _tabular_config(agent: DictConfig) -> TabularConfig:
-    fields = TabularConfig.__dataclass_fields__
-    unknown = sorted(set(agent) - set(fields) - {"name"})
+def _agent_config(agent: DictConfig):
+    if agent.name not in AGENTS:
+        raise ConfigError(f"unknown agent={agent.name!r}; available: {sorted(AGENTS)}")
+    config_type = AGENTS[agent.name][0]
+    fields = config_type.__dataclass_fields__
+    extra = {"name", "encoding"} if agent.name == "deep" else {"name"}  # read by _new_learner
+    unknown = sorted(set(agent) - set(fields) - extra)
     if unknown:
-        raise ConfigError(f"unknown agent.{unknown[0]} for agent=tabular; known: {sorted(fields)}")
-    return TabularConfig(**{k: v for k, v in agent.items() if k in fields})
+        raise ConfigError(f"unknown agent.{unknown[0]} for agent={agent.name}; known: "
+                          f"{sorted(fields)}")
+    try:
+        return config_type(**{k: v for k, v in agent.items() if k in fields})
+    except ValueError as error:
+        raise ConfigError(f"agent={agent.name}: {error}") from None
+
+
+def _new_learner(cfg: DictConfig, config, env: BatchedProductEnv, setup):
+    if cfg.agent.name == "tabular":
+        return TabularLearner.fresh(env, config)
+    encoding = cfg.agent.get("encoding", "one_hot")
+    if encoding not in ENCODINGS:
+        raise ConfigError(f"agent.encoding={encoding!r} is not one of {ENCODINGS}")
+    features = (grid_game_features(setup.grid.robot_cell, setup.grid.adversary_cell)
+                if encoding == "grid" else one_hot_game_features(setup.game.num_states))
+    return DeepLearner(env, config, features, seed=int(cfg.seed))
 
 
 def _grid_mean(table) -> float:
@@ -49,12 +80,10 @@ def _grid_mean(table) -> float:
     return float(np.mean(values)) if values else float("nan")
 
 
-def _save_checkpoint(path: Path, learner: TabularLearner, env: BatchedProductEnv,
-                     extra: dict) -> None:
+def _save_checkpoint(path: Path, learner, env: BatchedProductEnv, extra: dict) -> None:
     state = {
         "version": CHECKPOINT_VERSION,
-        "q": learner.q.cpu(),
-        "env_steps": learner.env_steps,
+        "learner": learner.state_dict(),
         "env_state": env.state.cpu(),
         "env_elapsed": env.elapsed.cpu(),
         "generator": env.generator.get_state(),
@@ -69,8 +98,6 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
 
     from deepcsrl.viz import plot_grid_strategy
 
-    if cfg.agent.name != "tabular":
-        raise ConfigError(f"agent={cfg.agent.name!r} is not available yet; use agent=tabular")
     out_dir = Path(out_dir)
     started = time.perf_counter()
     torch.manual_seed(int(cfg.seed))
@@ -79,7 +106,8 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
     device = torch.device(cfg.device)
     if device.type == "cuda" and not torch.cuda.is_available():
         raise ConfigError("device=cuda but no CUDA device is available; use device=cpu")
-    config = _tabular_config(cfg.agent)
+    config = _agent_config(cfg.agent)
+    train_agent = AGENTS[cfg.agent.name][1]
     checkpoint_path, best_path = out_dir / "checkpoint.pt", out_dir / "best_checkpoint.pt"
     if cfg.train.resume and not checkpoint_path.exists():
         raise ConfigError(f"train.resume=true but there is no {checkpoint_path}")
@@ -94,24 +122,34 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
     env = BatchedProductEnv(product, config.num_envs, config.episode_length, random_start=True,
                             device=device, seed=int(cfg.seed))
 
-    learner, best = None, {"certified_probability": -1.0, "env_steps": 0}
+    learner = _new_learner(cfg, config, env, setup)
+    env.reset()
+    best = {"certified_probability": -1.0, "env_steps": 0}
     next_eval = int(cfg.train.eval_every)
     history: list[dict] = []
     if cfg.train.resume:
-        saved = torch.load(checkpoint_path, weights_only=False)
-        learner = TabularLearner(saved["q"].to(device), int(saved["env_steps"]))
+        saved = torch.load(checkpoint_path, weights_only=False, map_location=device)
+        if saved.get("version") != CHECKPOINT_VERSION or saved.get("agent") != cfg.agent.name:
+            raise ConfigError(f"{checkpoint_path} was written by agent={saved.get('agent')!r} "
+                              f"(checkpoint version {saved.get('version')}); this run is "
+                              f"agent={cfg.agent.name!r} (version {CHECKPOINT_VERSION})")
+        learner.load_state_dict(saved["learner"])
         env.state, env.elapsed = saved["env_state"].to(device), saved["env_elapsed"].to(device)
         env.generator.set_state(saved["generator"])
         best, next_eval, history = saved["best"], saved["next_eval"], saved["history"]
         log.info("resumed from %s at %d env steps", checkpoint_path, learner.env_steps)
 
     writer = SummaryWriter(str(out_dir / "tensorboard"))
-    last = {"time": time.perf_counter(), "steps": learner.env_steps if learner else 0,
+    last = {"time": time.perf_counter(), "steps": learner.env_steps,
             "checkpoint": time.perf_counter()}
     latest = {"certified": float("nan")}
     stop_after = cfg.train.stop_after_steps
 
-    def evaluate(current: TabularLearner) -> dict:
+    def q_start(current) -> float:
+        q = current.q_values(torch.tensor([product.start], device=device))[0]
+        return float(q[env.action_mask[product.start]].max())
+
+    def evaluate(current) -> dict:
         strategy = current.strategy(env)
         certified = certified_probability(product, strategy)
         table = grid_table(setup.grid, product, certified)
@@ -120,9 +158,10 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
                 "grid_mean": _grid_mean(table)}
 
     def checkpoint_extra() -> dict:
-        return {"best": best, "next_eval": next_eval, "history": history}
+        return {"agent": cfg.agent.name, "best": best, "next_eval": next_eval,
+                "history": history}
 
-    def on_iteration(current: TabularLearner, stats: dict) -> bool:
+    def on_iteration(current, stats: dict) -> bool:
         nonlocal next_eval, best
         now = time.perf_counter()
         sps = (current.env_steps - last["steps"]) / max(now - last["time"], 1e-9)
@@ -130,10 +169,11 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
         step = current.env_steps
         writer.add_scalar("losses/td_loss", stats["td_loss"], step)
         writer.add_scalar("charts/epsilon", stats["epsilon"], step)
-        writer.add_scalar("charts/alpha", stats["alpha"], step)
+        for name in ("alpha", "gradient_steps"):
+            if name in stats:
+                writer.add_scalar(f"charts/{name}", stats[name], step)
         writer.add_scalar("charts/SPS", sps, step)
-        q_start = current.q[product.start][env.action_mask[product.start]].max().item()
-        writer.add_scalar("charts/q_start", q_start, step)
+        writer.add_scalar("charts/q_start", q_value := q_start(current), step)
         if step >= next_eval:
             result = evaluate(current)
             latest["certified"] = result["start"]
@@ -147,21 +187,22 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
                 _save_checkpoint(best_path, current, env, checkpoint_extra())
             next_eval += int(cfg.train.eval_every)
         print(f"\r{step:>14,d} steps  {sps:>12,.0f} SPS  ε={stats['epsilon']:.3f}  "
-              f"q_start={q_start:.4f}  certified={latest['certified']:.4f}", end="",
+              f"q_start={q_value:.4f}  certified={latest['certified']:.4f}", end="",
               file=sys.stderr, flush=True)
         if now - last["checkpoint"] >= float(cfg.train.checkpoint_every_s):
             _save_checkpoint(checkpoint_path, current, env, checkpoint_extra())
             last["checkpoint"] = now
         return stop_after is None or step < int(stop_after)
 
-    learner = train_tabular(env, config, learner, on_iteration, log_every=int(cfg.train.log_every))
+    learner = train_agent(env, config, learner, on_iteration, log_every=int(cfg.train.log_every))
     print(file=sys.stderr)
     _save_checkpoint(checkpoint_path, learner, env, checkpoint_extra())
     final = evaluate(learner)
     seconds = time.perf_counter() - started
-    start = product.start
     result = {
         "agent": cfg.agent.name,
+        "configured_discounts_optimal": configured_discounts_check(
+            setup.grid, bounds, float(cfg.solve.tolerance)),
         "env_steps": learner.env_steps,
         "seconds": seconds,
         "sps": learner.env_steps / seconds,
@@ -171,7 +212,7 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
             "certified_probability": final["start"],
             "optimum_lower": float(bounds.lower[bounds.product.start]),
             "optimum_upper": float(bounds.upper[bounds.product.start]),
-            "q_value": float(learner.q[start][env.action_mask[start]].max()),
+            "q_value": q_start(learner),
         },
         "best": best,
         "grid": {"certified_probability": final["grid"], "optimum_lower": optimum_grid,
@@ -190,7 +231,7 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
 
         writer.add_image("eval/strategy", matplotlib.image.imread(figure)[..., :3],
                          learner.env_steps, dataformats="HWC")
-    hparams = {f"agent.{k}": v for k, v in asdict(config).items()}
+    hparams = {f"agent.{k}": ("null" if v is None else v) for k, v in asdict(config).items()}
     hparams.update({"seed": int(cfg.seed), **{f"discounts.{k}": v
                                                for k, v in result["discounts"].items()}})
     writer.add_hparams(hparams, {"final/certified_probability": final["start"],

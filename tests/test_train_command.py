@@ -9,8 +9,11 @@ import pytest
 import torch
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = ["+exp=robust", "agent.total_steps=120000", "agent.num_envs=256", "train.log_every=10",
-        "train.eval_every=50000", "seed=3"]
+TINY = ["+exp=robust", "agent=tabular", "agent.total_steps=120000", "agent.num_envs=256",
+        "train.log_every=10", "train.eval_every=50000", "seed=3"]
+TINY_DEEP = ["+exp=adversary", "agent.total_steps=40000", "agent.num_envs=64", "agent.n_step=4",
+             "agent.hidden=32", "agent.batch_size=256", "agent.learning_starts=2000",
+             "agent.buffer_size=50000", "train.log_every=5", "train.eval_every=15000", "seed=3"]
 
 
 def train(run_dir, *overrides):
@@ -32,7 +35,7 @@ def test_writes_results_checkpoints_and_tensorboard(tmp_path):
     assert data["best"]["env_steps"] > 0 and len(data["history"]) >= 2
     assert (tmp_path / "strategy.png").stat().st_size > 10_000
     for name in ("checkpoint.pt", "best_checkpoint.pt"):
-        assert torch.load(tmp_path / name, weights_only=False)["q"].shape[0] > 0
+        assert torch.load(tmp_path / name, weights_only=False)["learner"]["q"].shape[0] > 0
     events = list((tmp_path / "tensorboard").glob("events.out.tfevents.*"))
     assert events
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
@@ -51,14 +54,41 @@ def test_resume_gives_the_same_q_table_as_an_uninterrupted_run(tmp_path):
     assert train(whole, *TINY).returncode == 0
     first = train(parts, *TINY, "train.stop_after_steps=50000")
     assert first.returncode == 0, first.stderr
-    stopped = torch.load(parts / "checkpoint.pt", weights_only=False)
+    stopped = torch.load(parts / "checkpoint.pt", weights_only=False)["learner"]
     assert 50000 <= stopped["env_steps"] < 120000
     second = train(parts, *TINY, "train.resume=true")
     assert second.returncode == 0, second.stderr
-    a = torch.load(whole / "checkpoint.pt", weights_only=False)
-    b = torch.load(parts / "checkpoint.pt", weights_only=False)
+    a = torch.load(whole / "checkpoint.pt", weights_only=False)["learner"]
+    b = torch.load(parts / "checkpoint.pt", weights_only=False)["learner"]
     assert a["env_steps"] == b["env_steps"]
     assert torch.equal(a["q"], b["q"])
+
+
+def test_deep_is_the_default_agent_and_writes_its_files(tmp_path):
+    result = train(tmp_path, *TINY_DEEP)
+    assert result.returncode == 0, result.stderr
+    data = json.loads((tmp_path / "train_result.json").read_text())
+    assert data["agent"] == "deep" and data["finished"]
+    assert data["start"]["optimum_lower"] == pytest.approx(0.2)  # adversary: optimum 0.2
+    assert data["configured_discounts_optimal"]["at_start"]
+    assert len(data["grid"]["certified_probability"]) == 5 and len(data["history"]) >= 2
+    saved = torch.load(tmp_path / "checkpoint.pt", weights_only=False)
+    assert saved["agent"] == "deep" and saved["learner"]["gradient_steps"] > 0
+    assert (tmp_path / "best_checkpoint.pt").exists() and (tmp_path / "strategy.png").exists()
+
+
+def test_deep_resume_gives_the_same_network_as_an_uninterrupted_run(tmp_path):
+    whole, parts = tmp_path / "whole", tmp_path / "parts"
+    assert train(whole, *TINY_DEEP).returncode == 0
+    first = train(parts, *TINY_DEEP, "train.stop_after_steps=20000")
+    assert first.returncode == 0, first.stderr
+    second = train(parts, *TINY_DEEP, "train.resume=true")
+    assert second.returncode == 0, second.stderr
+    a = torch.load(whole / "checkpoint.pt", weights_only=False)["learner"]
+    b = torch.load(parts / "checkpoint.pt", weights_only=False)["learner"]
+    assert a["env_steps"] == b["env_steps"] and a["gradient_steps"] == b["gradient_steps"]
+    for name, tensor in a["network"].items():
+        assert torch.equal(tensor, b["network"][name]), name
 
 
 def test_bad_configs_fail_clearly(tmp_path):
@@ -66,3 +96,11 @@ def test_bad_configs_fail_clearly(tmp_path):
     assert result.returncode == 2 and "unknown agent.nonsense" in result.stderr
     result = train(tmp_path / "fresh", "+exp=robust", "train.resume=true")
     assert result.returncode == 2 and "no " in result.stderr and "checkpoint.pt" in result.stderr
+    result = train(tmp_path, "+exp=robust", "agent=deep", "agent.loss=l1")
+    assert result.returncode == 2 and "loss='l1'" in result.stderr
+    result = train(tmp_path, "+exp=robust", "agent=deep", "agent.encoding=pixels")
+    assert result.returncode == 2 and "agent.encoding='pixels'" in result.stderr
+    # a checkpoint of one agent is not resumed by another
+    assert train(tmp_path / "run", *TINY).returncode == 0
+    result = train(tmp_path / "run", *TINY_DEEP[1:], "+exp=robust", "train.resume=true")
+    assert result.returncode == 2 and "agent='tabular'" in result.stderr

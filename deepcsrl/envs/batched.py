@@ -12,12 +12,13 @@ truncation is not a terminal state (learners bootstrap from ``next_state``).
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 
-from deepcsrl.product import ProductGame
+from deepcsrl.product import ProductGame, game_letters
 
 
 @dataclass
@@ -76,6 +77,17 @@ class BatchedProductEnv:
         self.game_state = tensor(product.game_state, torch.int64)
         self.dra_state = tensor(product.dra_state, torch.int64)
         self.copy = tensor(product.copy, torch.int64)
+        # what the known automaton tells about any state, for counterfactual relabeling: the next
+        # DRA state after game state s is read in DRA state q, and the index of every
+        # (s, q, copy) (-1 where that combination is not part of the product)
+        S, Q, C = product.game.num_states, product.automaton.num_states, product.num_copies
+        with warnings.catch_warnings():  # build_product already warned about unused labels
+            warnings.simplefilter("ignore")
+            letters = game_letters(product.game, product.automaton)
+        self.num_pairs = product.num_pairs
+        self.automaton_step = tensor(product.automaton.delta[:, letters].T, torch.int64)  # [S, Q]
+        s, q, c = np.meshgrid(np.arange(S), np.arange(Q), np.arange(C), indexing="ij")
+        self.product_index = tensor(product.encode(s, q, c), torch.int64)  # [S, Q, C]
         self._starts = tensor(np.flatnonzero(~product.is_dummy), torch.int64)
         self._fixed_start = int(product.start)
         self.generator = torch.Generator(device=self.device)
@@ -83,6 +95,12 @@ class BatchedProductEnv:
             self.generator.manual_seed(int(seed))
         self.state = torch.zeros(num_envs, dtype=torch.int64, device=self.device)
         self.elapsed = torch.zeros(num_envs, dtype=torch.int64, device=self.device)
+
+    def reward_discount(self, states: torch.Tensor,
+                        actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Reward and discount (float64) of taking ``actions`` in ``states`` (same shapes): known
+        from the automaton, as every step reports them."""
+        return self._reward[states, actions], self._discount[states, actions]
 
     def _start_states(self, count: int) -> torch.Tensor:
         if not self.random_start:

@@ -28,6 +28,7 @@ import numpy as np
 import torch
 
 from deepcsrl.envs.batched import BatchedProductEnv
+from deepcsrl.learn.relabel import Relabeler
 
 CONTROLLER = 0
 
@@ -53,6 +54,23 @@ class TabularConfig:
     lam: float = 0.0
     """λ of the returns over a rollout (0: one-step targets, the paper's). Returns only run on
     through greedy actions of both players (Watkins); exploring players would bias them."""
+    action_gap: float = 0.0
+    """β of advantage learning (Baird; Bellemare et al., "Increasing the Action Gap", AAAI 2016):
+    the target subtracts ``β · (V(s) − Q(s, a))``, which widens the gap between the best and
+    every other action by ``1/(1−β)`` and keeps the best action (0: plain minimax-Q). Gaps
+    matter here: a stalling action is worse than progress by only ``(1−γ)·V``. One-step only."""
+    relabel: bool = False
+    """Counterfactual relabeling: every sampled game step also updates the same step from every
+    other DRA state and copy (see :mod:`deepcsrl.learn.relabel`). One-step targets only."""
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.action_gap < 1.0:
+            raise ValueError(f"action_gap must be in [0, 1), got {self.action_gap}")
+        if self.action_gap > 0 and self.lam > 0:
+            raise ValueError("action_gap > 0 needs one-step targets (lam=0)")
+        if self.relabel and self.lam > 0:
+            raise ValueError("relabel=true needs one-step targets (lam=0): a relabeled play would "
+                             "follow a different automaton path through the rollout")
 
 
 def greedy_actions(q: torch.Tensor, mask: torch.Tensor, owner: torch.Tensor) -> torch.Tensor:
@@ -83,10 +101,26 @@ class TabularLearner:
     q: torch.Tensor  # [P, A*] float64
     env_steps: int = 0
 
+    @classmethod
+    def fresh(cls, env: BatchedProductEnv, config: TabularConfig) -> TabularLearner:
+        return cls(torch.full((env.num_states, env.num_actions), float(config.q_init),
+                              dtype=torch.float64, device=env.device))
+
+    def q_values(self, states: torch.Tensor) -> torch.Tensor:
+        """Q-values ``[len(states), A*]`` (float64)."""
+        return self.q[states]
+
     def strategy(self, env: BatchedProductEnv) -> np.ndarray:
         """The greedy strategy of both players: ``int64 [P]``."""
         states = torch.arange(env.num_states, device=env.device)
         return greedy_actions(self.q, env.action_mask, env.owner[states]).cpu().numpy()
+
+    def state_dict(self) -> dict:
+        return {"q": self.q.cpu(), "env_steps": self.env_steps}
+
+    def load_state_dict(self, saved: dict) -> None:
+        self.q.copy_(saved["q"])
+        self.env_steps = int(saved["env_steps"])
 
 
 def train_tabular(
@@ -106,11 +140,11 @@ def train_tabular(
     device = env.device
     P, A = env.num_states, env.num_actions
     if learner is None:
-        q = torch.full((P, A), float(config.q_init), dtype=torch.float64, device=device)
-        learner = TabularLearner(q)
+        learner = TabularLearner.fresh(env, config)
         env.reset()
     q = learner.q
     N, T = env.num_envs, config.rollout_length
+    relabeler = Relabeler(env) if config.relabel else None
     while learner.env_steps < config.total_steps:
         fraction = learner.env_steps / config.total_steps
         epsilon = linear_schedule(config.epsilon_start, config.epsilon_end, fraction)
@@ -135,35 +169,54 @@ def train_tabular(
             successors.append(step.next_state)  # the true successor, also when truncated
             cut.append(step.truncated)
 
-        # --- targets: λ-returns over greedy stretches (Watkins), one-step where λ = 0
-        successor = torch.stack(successors)  # [T, N]
-        bootstrap = state_values(q[successor], env.action_mask[successor], env.owner[successor])
-        targets = torch.empty(T, N, dtype=torch.float64, device=device)
-        following = bootstrap[-1]
-        for t in reversed(range(T)):
-            if t == T - 1 or config.lam == 0.0:
-                ahead = bootstrap[t]
-            else:
-                # the return may run on only while both players keep acting greedily and the
-                # episode was not cut; otherwise it bootstraps right after step t
-                run_on = greedy_taken[t + 1] & ~cut[t]
-                ahead = torch.where(run_on, (1 - config.lam) * bootstrap[t]
-                                    + config.lam * following, bootstrap[t])
-            targets[t] = rewards[t] + discounts[t] * ahead
-            following = targets[t]
+        state, action, successor = (torch.stack(x) for x in (states, actions, successors))
+        weight = torch.ones(T, N, dtype=torch.float64, device=device)  # [T, N]
+        if config.lam > 0:
+            targets = _lambda_returns(q, env, config.lam, rewards, discounts, successor,
+                                      greedy_taken, cut)
+        else:  # one-step targets, for every DRA state and copy where relabeling
+            if relabeler is not None:
+                relabeled = relabeler.expand(state.view(-1), action.view(-1), successor.view(-1))
+                state, action, successor = (relabeled.state, relabeled.action,
+                                            relabeled.next_state)
+                weight = relabeled.valid.to(torch.float64)
+            reward, discount = env.reward_discount(state, action)
+            targets = reward + discount * state_values(q[successor], env.action_mask[successor],
+                                                       env.owner[successor])
+            if config.action_gap > 0:  # advantage learning: V(s) - Q(s, a) is >= 0 at max states
+                gap = state_values(q[state], env.action_mask[state], env.owner[state]) \
+                    - q[state, action]
+                targets = targets - config.action_gap * gap
 
         # --- update: colliding entries move by α times their mean TD error
-        entry = (torch.stack(states) * A + torch.stack(actions)).view(-1)  # [T * N]
-        td_error = targets.view(-1) - q.view(-1)[entry]
-        count = torch.zeros(P * A, dtype=torch.float64, device=device).index_add_(
-            0, entry, torch.ones_like(td_error))
-        q.view(-1).index_add_(0, entry, alpha * td_error / count[entry])
+        entry = (state * A + action).view(-1)
+        weight = weight.view(-1)
+        td_error = (targets.view(-1) - q.view(-1)[entry]) * weight
+        count = torch.zeros(P * A, dtype=torch.float64, device=device).index_add_(0, entry, weight)
+        q.view(-1).index_add_(0, entry, alpha * td_error / count[entry].clamp(min=1.0))
 
         learner.env_steps += N * T
         iteration = learner.env_steps // (N * T)  # counts across resumed runs too
         if on_iteration is not None and iteration % log_every == 0:
             stats = {"epsilon": epsilon, "alpha": alpha,
-                     "td_loss": float((td_error ** 2).mean())}
+                     "td_loss": float((td_error ** 2).sum() / weight.sum())}
             if on_iteration(learner, stats) is False:
                 break
     return learner
+
+
+def _lambda_returns(q, env, lam, rewards, discounts, successor, greedy_taken, cut):
+    """Watkins λ-returns over one rollout: ``[T, N]``. A return runs on past step t only while
+    both players act greedily at t+1 and the episode was not cut there."""
+    T = successor.shape[0]
+    bootstrap = state_values(q[successor], env.action_mask[successor], env.owner[successor])
+    targets = torch.empty_like(bootstrap)
+    following = bootstrap[-1]
+    for t in reversed(range(T)):
+        ahead = bootstrap[t]
+        if t < T - 1:
+            run_on = greedy_taken[t + 1] & ~cut[t]
+            ahead = torch.where(run_on, (1 - lam) * bootstrap[t] + lam * following, ahead)
+        targets[t] = rewards[t] + discounts[t] * ahead
+        following = targets[t]
+    return targets

@@ -1,0 +1,259 @@
+"""Deep minimax-Q: DQN-style learning of the k-copy product game's Q-values with a network.
+
+Read top to bottom (:func:`train_deep`): each iteration every play takes ``n_step`` ε-greedy steps
+(argmax of the online network at controller states, argmin at environment states, among available
+actions); each step becomes a transition that runs on through the following steps as long as both
+players acted greedily there and the episode was not cut (n-step returns multiply the per-step
+discounts; an exploring player would bias them), and, with ``relabel``, every sampled game step
+also yields its counterfactual siblings for all DRA states and copies (one-step). Transitions go
+to a replay buffer on the device with their own reward, discount, next owner and next action mask.
+Then ``gradient_steps`` minibatches regress
+
+    Q(s, a)  →  R + Γ · Q_target(s', a*),   a* = argmax_a' Q(s', a') at controller states,
+                                                argmin_a' Q(s', a') at environment states
+
+(double Q-learning: the online network picks a*, the target network values it; without
+``double_q`` the target network does both), with the Huber or squared loss, gradient clipping and
+Adam; the target network follows the online one by Polyak averaging (``target_tau`` < 1) or hard
+copies every ``target_update_every`` gradient steps (``target_tau`` = 1).
+
+Rewards are multiplied by one global ``reward_scale`` (default ``1 / max reward`` = ``1/(1-γ_B)``,
+so a B visit is worth 1 and values lie in [0, 1/(1-γ_B)]); this leaves every strategy unchanged,
+and :meth:`DeepLearner.q_values` divides it back out. Rewards are never clipped.
+
+The learner never reads transition probabilities: only sampled successors, the known
+automaton-derived rewards and discounts, and the categorical features of states.
+"""
+
+from __future__ import annotations
+
+import copy as copying
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from deepcsrl.envs.batched import BatchedProductEnv
+from deepcsrl.learn.networks import QNetwork, product_features
+from deepcsrl.learn.relabel import Relabeler
+from deepcsrl.learn.replay import Batch, ReplayBuffer
+from deepcsrl.learn.tabular import greedy_actions, linear_schedule
+
+LOSSES = ("huber", "mse")
+
+
+@dataclass
+class DeepConfig:
+    """Hyper-parameters of deep minimax-Q."""
+
+    total_steps: int = 100_000_000
+    """Environment steps over all plays (relabeled siblings do not count)."""
+    num_envs: int = 512
+    """Plays stepped at once."""
+    episode_length: int = 1000
+    """Steps before an episode is truncated (not terminal) and restarts in a random state."""
+    n_step: int = 8
+    """Steps per play per iteration; a transition runs on through up to ``n_step`` greedy steps."""
+    relabel: bool = True
+    """Counterfactual relabeling of every sampled game step (one-step siblings)."""
+    hidden: int = 256
+    layers: int = 2
+    buffer_size: int = 1_000_000
+    batch_size: int = 4096
+    learning_starts: int = 50_000
+    """Transitions in the buffer before the first gradient step."""
+    gradient_steps: int = 1
+    """Gradient steps per iteration (of ``num_envs · n_step`` env steps)."""
+    learning_rate: float = 5e-4
+    target_tau: float = 0.01
+    """Polyak weight of the online network in each target update; 1.0 = hard copy."""
+    target_update_every: int = 1
+    """Gradient steps between target updates."""
+    double_q: bool = True
+    loss: str = "mse"
+    huber_delta: float = 1.0
+    """In units of the scaled values (a B visit's reward is 1 with the default scale)."""
+    max_grad_norm: float = 10.0
+    epsilon_start: float = 0.5
+    epsilon_end: float = 0.05
+    exploration_fraction: float = 0.5
+    """Fraction of ``total_steps`` over which ε falls linearly, then stays at ``epsilon_end``."""
+    reward_scale: float | None = None
+    """Global factor on rewards (null: 1 / the largest reward, i.e. 1/(1-γ_B))."""
+
+    def __post_init__(self) -> None:
+        if self.loss not in LOSSES:
+            raise ValueError(f"loss={self.loss!r} is not one of {LOSSES}")
+        if not 0.0 < self.target_tau <= 1.0:
+            raise ValueError(f"target_tau must be in (0, 1], got {self.target_tau}")
+        for name in ("num_envs", "n_step", "batch_size", "buffer_size", "gradient_steps",
+                     "target_update_every", "episode_length"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.reward_scale is not None and self.reward_scale <= 0:
+            raise ValueError(f"reward_scale must be positive, got {self.reward_scale}")
+
+
+class DeepLearner:
+    """Online and target networks, optimiser, replay buffer and counters of a run."""
+
+    def __init__(self, env: BatchedProductEnv, config: DeepConfig, game_features: np.ndarray,
+                 seed: int = 0) -> None:
+        torch.manual_seed(seed)  # network initialisation
+        features = product_features(env, game_features)
+        self.network = QNetwork(features, env.num_actions, config.hidden,
+                                config.layers).to(env.device)
+        self.target = copying.deepcopy(self.network).requires_grad_(False)
+        self.optimizer = torch.optim.Adam(self.network.parameters(), lr=config.learning_rate)
+        self.buffer = ReplayBuffer(config.buffer_size, env.num_actions, env.device)
+        self.generator = torch.Generator(device=env.device)  # minibatch sampling
+        self.generator.manual_seed(seed + 1)
+        states = torch.arange(env.num_states, device=env.device)  # game action 0: the state's
+        max_reward = float(env.reward_discount(states, torch.zeros_like(states))[0].max())  # reward
+        self.reward_scale = config.reward_scale or (1.0 / max_reward if max_reward > 0 else 1.0)
+        self.env_steps = 0
+        self.gradient_steps = 0
+
+    @torch.no_grad()
+    def q_values(self, states: torch.Tensor, chunk: int = 65536) -> torch.Tensor:
+        """Unscaled Q-values ``[len(states), A*]`` (float64) of the online network."""
+        parts = [self.network(states[i:i + chunk]).double() for i in range(0, len(states), chunk)]
+        return torch.cat(parts) / self.reward_scale
+
+    def strategy(self, env: BatchedProductEnv) -> np.ndarray:
+        """The greedy strategy of both players: ``int64 [P]``."""
+        states = torch.arange(env.num_states, device=env.device)
+        return greedy_actions(self.q_values(states), env.action_mask,
+                              env.owner[states]).cpu().numpy()
+
+    def state_dict(self) -> dict:
+        return {"network": self.network.state_dict(), "target": self.target.state_dict(),
+                "optimizer": self.optimizer.state_dict(), "buffer": self.buffer.state_dict(),
+                "generator": self.generator.get_state(), "env_steps": self.env_steps,
+                "gradient_steps": self.gradient_steps}
+
+    def load_state_dict(self, saved: dict) -> None:
+        self.network.load_state_dict(saved["network"])
+        self.target.load_state_dict(saved["target"])
+        self.optimizer.load_state_dict(saved["optimizer"])
+        self.buffer.load_state_dict(saved["buffer"])
+        self.generator.set_state(saved["generator"])
+        self.env_steps, self.gradient_steps = int(saved["env_steps"]), int(saved["gradient_steps"])
+
+
+def n_step_transitions(rewards, discounts, next_states, greedy_taken, cut):
+    """Transitions that run on through greedy steps. All inputs ``[T, N]``; returns the return,
+    the product of discounts and the state bootstrapped from, each ``[T, N]``: from step t the
+    transition takes steps t..u, where u is the last step before a non-greedy action or after a
+    truncation (or the rollout's end)."""
+    T = rewards.shape[0]
+    returns, products, ends = (torch.empty_like(x) for x in (rewards, discounts, next_states))
+    returns[-1], products[-1], ends[-1] = rewards[-1], discounts[-1], next_states[-1]
+    for t in reversed(range(T - 1)):
+        run_on = greedy_taken[t + 1] & ~cut[t]
+        returns[t] = rewards[t] + torch.where(run_on, discounts[t] * returns[t + 1], 0.0)
+        products[t] = discounts[t] * torch.where(run_on, products[t + 1], 1.0)
+        ends[t] = torch.where(run_on, ends[t + 1], next_states[t])
+    return returns, products, ends
+
+
+@torch.no_grad()
+def minimax_targets(batch: Batch, online: nn.Module, target: nn.Module,
+                    double_q: bool) -> torch.Tensor:
+    """``R + Γ · Q_target(s', a*)`` with a* the argmax (controller) or argmin (environment) of
+    the online network (double Q) or of the target network, among available actions. ``[B]``."""
+    chooser = online if double_q else target
+    best = greedy_actions(chooser(batch.next_state), batch.next_mask, batch.next_owner)  # [B]
+    next_value = target(batch.next_state).gather(1, best[:, None])[:, 0]
+    return batch.reward + batch.discount * next_value
+
+
+def train_deep(
+    env: BatchedProductEnv,
+    config: DeepConfig,
+    learner: DeepLearner,
+    on_iteration: Callable[[DeepLearner, dict], bool] | None = None,
+    log_every: int = 100,
+) -> DeepLearner:
+    """Run deep minimax-Q until ``config.total_steps`` environment steps (``env`` already reset,
+    or restored with the learner from a checkpoint).
+
+    Args:
+        on_iteration: called every ``log_every`` iterations with the learner and the latest
+            statistics (``epsilon``, ``td_loss``, ``gradient_steps``); returning False stops.
+    """
+    device = env.device
+    network, target, buffer = learner.network, learner.target, learner.buffer
+    relabeler = Relabeler(env) if config.relabel else None
+    scale = learner.reward_scale
+    N, T = env.num_envs, config.n_step
+    loss_fn = (nn.HuberLoss(delta=config.huber_delta) if config.loss == "huber"
+               else nn.MSELoss())
+    loss = torch.tensor(float("nan"))
+    while learner.env_steps < config.total_steps:
+        fraction = learner.env_steps / (config.exploration_fraction * config.total_steps)
+        epsilon = linear_schedule(config.epsilon_start, config.epsilon_end, fraction)
+
+        # --- act: T steps of ε-greedy play for whichever player owns each play's state
+        states, actions, greedy_taken, rewards, discounts, successors, cut = ([] for _ in range(7))
+        for _ in range(T):
+            state = env.state
+            mask = env.action_mask[state]  # [N, A*]
+            with torch.no_grad():
+                greedy = greedy_actions(network(state), mask, env.owner[state])
+            random = torch.multinomial(mask.to(torch.float32), 1, generator=env.generator)[:, 0]
+            explore = torch.rand(N, generator=env.generator, device=device) < epsilon
+            action = torch.where(explore, random, greedy)
+            step = env.step(action, check=False)
+            states.append(state)
+            actions.append(action)
+            greedy_taken.append(action == greedy)
+            rewards.append(step.reward)
+            discounts.append(step.discount)
+            successors.append(step.next_state)  # the true successor, also when truncated
+            cut.append(step.truncated)
+        state, action, successor = (torch.stack(x) for x in (states, actions, successors))
+        returns, products, ends = n_step_transitions(torch.stack(rewards), torch.stack(discounts),
+                                                     successor, torch.stack(greedy_taken),
+                                                     torch.stack(cut))
+        new = {"state": state.view(-1), "action": action.view(-1), "reward": returns.view(-1),
+               "discount": products.view(-1), "next_state": ends.view(-1)}
+        if relabeler is not None:  # one-step siblings of every game step (column 0 is original)
+            relabeled = relabeler.expand(state.view(-1), action.view(-1), successor.view(-1))
+            keep = relabeled.valid[:, 1:]
+            s, a = relabeled.state[:, 1:][keep], relabeled.action[:, 1:][keep]
+            r, d = env.reward_discount(s, a)
+            sibling = {"state": s, "action": a, "reward": r, "discount": d,
+                       "next_state": relabeled.next_state[:, 1:][keep]}
+            new = {name: torch.cat([new[name], sibling[name]]) for name in new}
+        new["reward"] = new["reward"] * scale
+        buffer.add(**new, next_owner=env.owner[new["next_state"]],
+                   next_mask=env.action_mask[new["next_state"]])
+        learner.env_steps += N * T
+
+        # --- learn: regress Q(s, a) on the minimax double-Q target
+        if buffer.size >= config.learning_starts:
+            for _ in range(config.gradient_steps):
+                batch = buffer.sample(config.batch_size, learner.generator)
+                y = minimax_targets(batch, network, target, config.double_q)
+                q = network(batch.state).gather(1, batch.action[:, None])[:, 0]
+                loss = loss_fn(q, y)
+                learner.optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                nn.utils.clip_grad_norm_(network.parameters(), config.max_grad_norm)
+                learner.optimizer.step()
+                learner.gradient_steps += 1
+                if learner.gradient_steps % config.target_update_every == 0:
+                    with torch.no_grad():
+                        for p_target, p in zip(target.parameters(), network.parameters()):
+                            p_target.lerp_(p, config.target_tau)
+
+        iteration = learner.env_steps // (N * T)
+        if on_iteration is not None and iteration % log_every == 0:
+            stats = {"epsilon": epsilon, "td_loss": float(loss.detach()),  # the one host sync
+                     "gradient_steps": learner.gradient_steps}
+            if on_iteration(learner, stats) is False:
+                break
+    return learner

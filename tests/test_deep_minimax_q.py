@@ -1,0 +1,122 @@
+"""Deep minimax-Q: n-step transitions, minimax double-Q targets, encodings, and learning a tiny
+game to its exact optimum."""
+
+import numpy as np
+import pytest
+import torch
+from test_tabular_minimax_q import gamble
+from torch import nn
+
+from deepcsrl.envs import BatchedProductEnv
+from deepcsrl.exact import certified_probability, solve_discounted
+from deepcsrl.games import CONTROLLER, ENVIRONMENT, adversary_game, load_map, robust_game
+from deepcsrl.learn.deep import (
+    DeepConfig,
+    DeepLearner,
+    minimax_targets,
+    n_step_transitions,
+    train_deep,
+)
+from deepcsrl.learn.networks import QNetwork, grid_game_features, one_hot_game_features
+from deepcsrl.learn.replay import Batch
+from deepcsrl.logic import translate
+from deepcsrl.product import Discounts, build_product
+
+
+def test_n_step_transitions_run_on_through_greedy_steps_only():
+    # T = 3 steps of 3 plays; play 1 explores at step 1, play 2 is truncated after step 0
+    rewards = torch.tensor([[1.0, 1.0, 1.0], [2.0, 2.0, 2.0], [4.0, 4.0, 4.0]], dtype=torch.float64)
+    discounts = torch.tensor([[0.5, 0.5, 0.5], [0.25, 0.25, 0.25], [0.1, 0.1, 0.1]],
+                             dtype=torch.float64)
+    next_states = torch.tensor([[10, 20, 30], [11, 21, 31], [12, 22, 32]])
+    greedy = torch.tensor([[True, True, True], [True, False, True], [True, True, True]])
+    cut = torch.tensor([[False, False, True], [False, False, False], [False, False, False]])
+    returns, products, ends = n_step_transitions(rewards, discounts, next_states, greedy, cut)
+    # play 0 runs on to the end: 1 + .5 (2 + .25 · 4)
+    assert returns[0, 0] == pytest.approx(1 + 0.5 * (2 + 0.25 * 4))
+    assert products[0, 0] == pytest.approx(0.5 * 0.25 * 0.1) and ends[0, 0] == 12
+    # play 1: the exploring action at step 1 ends step 0's transition right after step 0
+    assert returns[0, 1] == 1.0 and products[0, 1] == 0.5 and ends[0, 1] == 20
+    assert returns[1, 1] == pytest.approx(2 + 0.25 * 4) and ends[1, 1] == 22
+    # play 2: a truncation is not crossed
+    assert returns[0, 2] == 1.0 and ends[0, 2] == 30
+    assert returns[1, 2] == pytest.approx(2 + 0.25 * 4) and ends[1, 2] == 32
+    # the last step is always a one-step transition
+    assert torch.equal(ends[2], next_states[2]) and torch.equal(returns[2], rewards[2])
+
+
+class Fixed(nn.Module):
+    """A 'network' returning a fixed Q-table row per state."""
+
+    def __init__(self, table):
+        super().__init__()
+        self.table = torch.tensor(table)
+
+    def forward(self, state):
+        return self.table[state]
+
+
+def test_targets_max_at_controller_min_at_environment_with_double_q():
+    online = Fixed([[0.0, 0.0, 0.0], [1.0, 3.0, 2.0], [1.0, 3.0, 2.0]])
+    target = Fixed([[0.0, 0.0, 0.0], [10.0, 20.0, 30.0], [10.0, 20.0, 30.0]])
+    batch = Batch(state=torch.tensor([0, 0, 0]), action=torch.tensor([0, 0, 0]),
+                  reward=torch.tensor([1.0, 1.0, 1.0]), discount=torch.tensor([0.5, 0.5, 0.25]),
+                  next_state=torch.tensor([1, 2, 1]),
+                  next_owner=torch.tensor([CONTROLLER, ENVIRONMENT, CONTROLLER]),
+                  next_mask=torch.tensor([[True, True, True], [True, True, True],
+                                          [True, False, True]]))
+    # online picks argmax 1 / argmin 0 / argmax among {0, 2} = 2; the target network values them
+    assert minimax_targets(batch, online, target, double_q=True).tolist() == [
+        1 + 0.5 * 20, 1 + 0.5 * 10, 1 + 0.25 * 30]
+    # without double Q the target network picks too
+    assert minimax_targets(batch, online, target, double_q=False).tolist() == [
+        1 + 0.5 * 30, 1 + 0.5 * 10, 1 + 0.25 * 30]
+
+
+def test_grid_features_are_one_to_one_and_small():
+    for grid in (robust_game(load_map("robust")),
+                 adversary_game(load_map("adversary"), (0, 3), (4, 1))):
+        features = grid_game_features(grid.robot_cell, grid.adversary_cell)
+        assert len(np.unique(features, axis=0)) == grid.game.num_states
+        assert (features.max(axis=0) + 1).sum() < grid.game.num_states
+    assert one_hot_game_features(4).tolist() == [[0], [1], [2], [3]]
+
+
+def test_network_sums_one_embedding_per_feature():
+    features = torch.tensor([[0, 0], [1, 0], [0, 1]])
+    net = QNetwork(features, num_actions=2, hidden=4, layers=1)
+    # one shared table: rows 0-1 for feature 0's values, rows 2-3 for feature 1's
+    assert net.index.tolist() == [[0, 2], [1, 2], [0, 3]]
+    with torch.no_grad():
+        net.embedding.weight.copy_(torch.arange(16.0).view(4, 4))
+        summed = net.embedding(net.index)
+    assert summed[1].tolist() == [12.0, 14.0, 16.0, 18.0]  # row 1 + row 2
+    assert net(torch.tensor([0, 1, 2])).shape == (3, 2)
+
+
+def test_bad_configs_are_refused():
+    with pytest.raises(ValueError, match="loss"):
+        DeepConfig(loss="l1")
+    with pytest.raises(ValueError, match="target_tau"):
+        DeepConfig(target_tau=0.0)
+    with pytest.raises(ValueError, match="n_step"):
+        DeepConfig(n_step=0)
+
+
+@pytest.mark.parametrize("n_step, relabel", [(1, False), (4, True)])
+def test_learns_a_tiny_game_to_its_exact_optimum(n_step, relabel):
+    product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
+    env = BatchedProductEnv(product, 64, max_steps=20, seed=0)
+    config = DeepConfig(total_steps=64 * n_step * 1000, num_envs=64, n_step=n_step,
+                        relabel=relabel, hidden=32, buffer_size=20000, batch_size=256,
+                        learning_starts=1000, learning_rate=3e-3, target_tau=0.05,
+                        epsilon_start=0.5, epsilon_end=0.3, loss="mse")
+    learner = DeepLearner(env, config, one_hot_game_features(product.game.num_states), seed=0)
+    env.reset()
+    train_deep(env, config, learner)
+    exact = solve_discounted(product)
+    states = torch.arange(product.num_states)
+    learned = np.where(product.action_mask, learner.q_values(states).numpy(), np.nan)
+    assert np.nanmax(np.abs(learned - exact.q_values)) < 0.05  # unscaled values
+    strategy = learner.strategy(env)
+    assert certified_probability(product, strategy)[product.start] == pytest.approx(0.6)

@@ -1,0 +1,51 @@
+"""The replay buffer: ring overwrite, per-transition fields, sampling, saving."""
+
+import pytest
+import torch
+
+from deepcsrl.learn.replay import ReplayBuffer
+
+
+def transitions(first, n, num_actions=3):
+    ids = torch.arange(first, first + n)
+    return dict(state=ids, action=ids % num_actions, reward=ids.float() / 10,
+                discount=torch.full((n,), 0.9), next_state=ids + 1, next_owner=ids % 2,
+                next_mask=torch.ones(n, num_actions, dtype=torch.bool))
+
+
+def test_keeps_the_newest_transitions_in_a_ring():
+    buffer = ReplayBuffer(5, 3, torch.device("cpu"))
+    buffer.add(**transitions(0, 3))
+    assert buffer.size == 3
+    buffer.add(**transitions(3, 4))  # overwrites 0 and 1
+    assert buffer.size == 5
+    assert sorted(buffer.storage["state"].tolist()) == [2, 3, 4, 5, 6]
+    buffer.add(**transitions(100, 8))  # more than fit: only the newest 5
+    assert sorted(buffer.storage["state"].tolist()) == [103, 104, 105, 106, 107]
+
+
+def test_samples_keep_each_transitions_fields_together():
+    buffer = ReplayBuffer(100, 3, torch.device("cpu"))
+    buffer.add(**transitions(0, 50))
+    batch = buffer.sample(256, torch.Generator().manual_seed(0))
+    assert batch.state.shape == (256,) and batch.next_mask.shape == (256, 3)
+    assert torch.equal(batch.next_state, batch.state + 1)
+    assert torch.allclose(batch.reward, batch.state.float() / 10)
+    assert int(batch.state.max()) < 50
+
+
+def test_round_trips_through_its_state_dict():
+    buffer = ReplayBuffer(10, 3, torch.device("cpu"))
+    buffer.add(**transitions(0, 13))
+    copy = ReplayBuffer(10, 3, torch.device("cpu"))
+    copy.load_state_dict(buffer.state_dict())
+    assert copy.size == buffer.size and copy.position == buffer.position
+    for name in ReplayBuffer.FIELDS:
+        assert torch.equal(copy.storage[name], buffer.storage[name])
+
+
+def test_empty_buffer_and_bad_capacity():
+    with pytest.raises(ValueError, match="capacity"):
+        ReplayBuffer(0, 3, torch.device("cpu"))
+    with pytest.raises(ValueError, match="empty"):
+        ReplayBuffer(4, 3, torch.device("cpu")).sample(2, torch.Generator())
