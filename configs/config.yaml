@@ -33,7 +33,8 @@ solve:
   tolerance: 1.0e-9    # lower and upper bound closer than this count as equal
 
 train:
-  eval_every: 20000000        # env steps between certifications of the greedy strategy
+  eval_every: ${agent.eval_every}  # env steps between certifications of the greedy strategy
+                              # (each agent's own default: tabular 5e7, deep 2e6)
   log_every: 100              # iterations (of num_envs steps) between TensorBoard scalars
   checkpoint_every_s: 180     # seconds between checkpoints (also written at the end)
   resume: false               # continue from the run dir's checkpoint.pt

@@ -53,7 +53,8 @@ def _agent_config(agent: DictConfig):
         raise ConfigError(f"unknown agent={agent.name!r}; available: {sorted(AGENTS)}")
     config_type = AGENTS[agent.name][0]
     fields = config_type.__dataclass_fields__
-    extra = {"name", "encoding"} if agent.name == "deep" else {"name"}  # read by _new_learner
+    # read elsewhere: name, eval_every (train.eval_every's default), encoding (_new_learner)
+    extra = {"name", "eval_every"} | ({"encoding"} if agent.name == "deep" else set())
     unknown = sorted(set(agent) - set(fields) - extra)
     if unknown:
         raise ConfigError(f"unknown agent.{unknown[0]} for agent={agent.name}; known: "
@@ -169,7 +170,7 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
         step = current.env_steps
         writer.add_scalar("losses/td_loss", stats["td_loss"], step)
         writer.add_scalar("charts/epsilon", stats["epsilon"], step)
-        for name in ("alpha", "gradient_steps"):
+        for name in ("alpha", "learning_rate", "gradient_steps"):
             if name in stats:
                 writer.add_scalar(f"charts/{name}", stats[name], step)
         writer.add_scalar("charts/SPS", sps, step)
@@ -185,6 +186,8 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
                 best = {"certified_probability": result["start"], "env_steps": step,
                         "certified_grid_mean": result["grid_mean"]}
                 _save_checkpoint(best_path, current, env, checkpoint_extra())
+            writer.add_scalar("eval/best_certified_probability", best["certified_probability"],
+                              step)
             next_eval += int(cfg.train.eval_every)
         print(f"\r{step:>14,d} steps  {sps:>12,.0f} SPS  ε={stats['epsilon']:.3f}  "
               f"q_start={q_value:.4f}  certified={latest['certified']:.4f}", end="",

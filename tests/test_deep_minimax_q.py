@@ -103,20 +103,39 @@ def test_bad_configs_are_refused():
         DeepConfig(n_step=0)
 
 
-@pytest.mark.parametrize("n_step, relabel", [(1, False), (4, True)])
-def test_learns_a_tiny_game_to_its_exact_optimum(n_step, relabel):
+@pytest.mark.parametrize("n_step, relabel, action_gap", [(1, False, 0.0), (4, True, 0.9)])
+def test_learns_a_tiny_game_to_its_exact_optimum(n_step, relabel, action_gap):
     product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
     env = BatchedProductEnv(product, 64, max_steps=20, seed=0)
     config = DeepConfig(total_steps=64 * n_step * 1000, num_envs=64, n_step=n_step,
-                        relabel=relabel, hidden=32, buffer_size=20000, batch_size=256,
-                        learning_starts=1000, learning_rate=3e-3, target_tau=0.05,
-                        epsilon_start=0.5, epsilon_end=0.3, loss="mse")
+                        relabel=relabel, action_gap=action_gap, hidden=32, buffer_size=20000,
+                        batch_size=256, learning_starts=1000, learning_rate=3e-3,
+                        learning_rate_end=3e-3, target_tau=0.05, epsilon_start=0.5,
+                        epsilon_end=0.3, loss="mse")
     learner = DeepLearner(env, config, one_hot_game_features(product.game.num_states), seed=0)
     env.reset()
     train_deep(env, config, learner)
     exact = solve_discounted(product)
+    # advantage learning's fixed point: V* kept, other actions 1/(1-β) times as far from it
+    v = exact.values[:, None]
+    expected = v + (exact.q_values - v) / (1 - action_gap)
     states = torch.arange(product.num_states)
     learned = np.where(product.action_mask, learner.q_values(states).numpy(), np.nan)
-    assert np.nanmax(np.abs(learned - exact.q_values)) < 0.05  # unscaled values
+    best = exact.q_values == v
+    assert np.abs(learned - expected)[best].max() < 0.05  # unscaled values
+    assert np.nanmax(np.abs(learned - expected)[~best]) < 0.05 / (1 - action_gap)
     strategy = learner.strategy(env)
     assert certified_probability(product, strategy)[product.start] == pytest.approx(0.6)
+
+
+def test_advantage_learning_target_subtracts_the_gap_to_the_best_action():
+    table = Fixed([[1.0, 3.0, 2.0], [1.0, 3.0, 2.0]])  # state 0 controller, state 1 environment
+    batch = Batch(state=torch.tensor([0, 1]), action=torch.tensor([2, 2]),
+                  reward=torch.tensor([0.0, 0.0]), discount=torch.tensor([0.0, 0.0]),
+                  next_state=torch.tensor([0, 0]), next_owner=torch.tensor([0, 0]),
+                  next_mask=torch.ones(2, 3, dtype=torch.bool))
+    owner = torch.tensor([CONTROLLER, ENVIRONMENT])
+    mask = torch.ones(2, 3, dtype=torch.bool)
+    y = minimax_targets(batch, table, table, True, action_gap=0.5, mask=mask, owner=owner)
+    # controller: V = 3, Q = 2 → -0.5 · 1; environment: V = 1, Q = 2 → -0.5 · (-1)
+    assert y.tolist() == [-0.5, 0.5]

@@ -61,3 +61,22 @@ def test_collisions_average_instead_of_adding():
     # (adding the 500 TD errors would give 1 + 500 · (0.95 - 1) = -24)
     assert learner.q[product.start, 0].item() == pytest.approx(0.95)
     assert learner.env_steps == 500
+
+
+def test_advantage_learning_keeps_values_and_best_actions_and_widens_gaps():
+    # fixed point of the gap-increasing target: the best action keeps Q*, every other action
+    # moves 1/(1-β) times as far from V* (down at controller states, up at environment states)
+    product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
+    env = BatchedProductEnv(product, 64, max_steps=20, seed=0)
+    beta = 0.5
+    config = TabularConfig(total_steps=64 * 6000, num_envs=64, alpha_start=0.5, alpha_end=0.0,
+                           epsilon_start=0.5, epsilon_end=0.5, action_gap=beta)
+    learner = train_tabular(env, config)
+    exact = solve_discounted(product)
+    v = exact.values[:, None]
+    expected = v + (exact.q_values - v) / (1 - beta)
+    learned = np.where(product.action_mask, learner.q.numpy(), np.nan)
+    assert np.nanmax(np.abs(learned - expected)) < 0.03
+    assert certified_probability(product, learner.strategy(env))[product.start] == pytest.approx(0.6)
+    with pytest.raises(ValueError, match="action_gap"):
+        TabularConfig(action_gap=1.0)

@@ -1,26 +1,30 @@
 # Deep minimax-Q (DQN-style): a Q-network over product states, replay on the device, target
 # network, double Q-learning (argmax at controller states, argmin at environment states).
 name: deep
-total_steps: 100000000   # environment steps over all plays (relabeled siblings do not count)
-num_envs: 512            # plays stepped at once
+total_steps: 250000000   # environment steps over all plays (relabeled siblings do not count)
+eval_every: 4000000      # env steps between certifications (train.eval_every)
+num_envs: 256            # plays stepped at once
 episode_length: 1000     # steps before truncation (not terminal); restarts in a random state
-n_step: 8                # steps per play per iteration; returns run on through greedy steps only
+n_step: 32               # steps per play per iteration; returns run on through greedy steps only
 relabel: true            # counterfactual relabeling: each game step also for every DRA state/copy
 encoding: one_hot        # one_hot (embedding of the game state) or grid (one per coordinate)
-hidden: 256              # width of the MLP
+hidden: 128              # width of the MLP
 layers: 2                # ReLU layers after the summed feature embeddings
 buffer_size: 1000000     # replay capacity in transitions (kept on the training device)
-batch_size: 4096         # transitions per gradient step
+batch_size: 2048         # transitions per gradient step
 learning_starts: 50000   # transitions in the buffer before the first gradient step
-gradient_steps: 1        # gradient steps per iteration (num_envs * n_step env steps)
-learning_rate: 0.0005    # Adam
-target_tau: 0.01         # Polyak weight per target update; 1.0 = hard copy
+gradient_steps: 4        # gradient steps per iteration (num_envs * n_step env steps)
+learning_rate: 0.001     # Adam, at the start ...
+learning_rate_end: 0.0001 # ... falling linearly to this over total_steps (the final strategy settles)
+target_tau: 0.05         # Polyak weight per target update; 1.0 = hard copy
 target_update_every: 1   # gradient steps between target updates
 double_q: true           # online network picks the next action, target network values it
-loss: mse                # mse (regresses the mean of stochastic targets) or huber (biased towards their median once errors exceed huber_delta)
+action_gap: 0.9          # advantage learning β: widens action gaps by 1/(1-β), keeps the best action
+loss: mse                # mse regresses the mean of stochastic targets; huber is biased towards
+                         # their median once errors exceed huber_delta (measured: 0.86 for 0.57)
 huber_delta: 1.0         # in scaled units (a B visit's reward is 1 at the default scale)
 max_grad_norm: 10.0      # gradient clipping (global norm)
-epsilon_start: 0.5       # ε-greedy for both players, linear over exploration_fraction ...
+epsilon_start: 0.2       # ε-greedy for both players, linear over exploration_fraction ...
 epsilon_end: 0.05        # ... of total_steps, then constant
 exploration_fraction: 0.5
 reward_scale: null       # global factor on rewards; null = 1/(1-gamma_b); values are reported unscaled

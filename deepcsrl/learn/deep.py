@@ -39,7 +39,7 @@ from deepcsrl.envs.batched import BatchedProductEnv
 from deepcsrl.learn.networks import QNetwork, product_features
 from deepcsrl.learn.relabel import Relabeler
 from deepcsrl.learn.replay import Batch, ReplayBuffer
-from deepcsrl.learn.tabular import greedy_actions, linear_schedule
+from deepcsrl.learn.tabular import greedy_actions, linear_schedule, state_values
 
 LOSSES = ("huber", "mse")
 
@@ -48,35 +48,41 @@ LOSSES = ("huber", "mse")
 class DeepConfig:
     """Hyper-parameters of deep minimax-Q."""
 
-    total_steps: int = 100_000_000
+    total_steps: int = 250_000_000
     """Environment steps over all plays (relabeled siblings do not count)."""
-    num_envs: int = 512
+    num_envs: int = 256
     """Plays stepped at once."""
     episode_length: int = 1000
     """Steps before an episode is truncated (not terminal) and restarts in a random state."""
-    n_step: int = 8
+    n_step: int = 32
     """Steps per play per iteration; a transition runs on through up to ``n_step`` greedy steps."""
     relabel: bool = True
     """Counterfactual relabeling of every sampled game step (one-step siblings)."""
-    hidden: int = 256
+    hidden: int = 128
     layers: int = 2
     buffer_size: int = 1_000_000
-    batch_size: int = 4096
+    batch_size: int = 2048
     learning_starts: int = 50_000
     """Transitions in the buffer before the first gradient step."""
-    gradient_steps: int = 1
+    gradient_steps: int = 4
     """Gradient steps per iteration (of ``num_envs · n_step`` env steps)."""
-    learning_rate: float = 5e-4
-    target_tau: float = 0.01
+    learning_rate: float = 1e-3
+    learning_rate_end: float = 1e-4
+    """Adam's step size falls linearly from ``learning_rate`` to this over ``total_steps``, so the
+    greedy strategy settles at the end (a run's final strategy is what gets certified)."""
+    target_tau: float = 0.05
     """Polyak weight of the online network in each target update; 1.0 = hard copy."""
     target_update_every: int = 1
     """Gradient steps between target updates."""
     double_q: bool = True
+    action_gap: float = 0.9
+    """β of advantage learning: the target subtracts ``β · (V(s) − Q(s, a))`` (target network),
+    widening every gap to the best action by ``1/(1−β)`` (see :class:`TabularConfig`)."""
     loss: str = "mse"
     huber_delta: float = 1.0
     """In units of the scaled values (a B visit's reward is 1 with the default scale)."""
     max_grad_norm: float = 10.0
-    epsilon_start: float = 0.5
+    epsilon_start: float = 0.2
     epsilon_end: float = 0.05
     exploration_fraction: float = 0.5
     """Fraction of ``total_steps`` over which ε falls linearly, then stays at ``epsilon_end``."""
@@ -86,6 +92,8 @@ class DeepConfig:
     def __post_init__(self) -> None:
         if self.loss not in LOSSES:
             raise ValueError(f"loss={self.loss!r} is not one of {LOSSES}")
+        if not 0.0 <= self.action_gap < 1.0:
+            raise ValueError(f"action_gap must be in [0, 1), got {self.action_gap}")
         if not 0.0 < self.target_tau <= 1.0:
             raise ValueError(f"target_tau must be in (0, 1], got {self.target_tau}")
         for name in ("num_envs", "n_step", "batch_size", "buffer_size", "gradient_steps",
@@ -160,14 +168,24 @@ def n_step_transitions(rewards, discounts, next_states, greedy_taken, cut):
 
 
 @torch.no_grad()
-def minimax_targets(batch: Batch, online: nn.Module, target: nn.Module,
-                    double_q: bool) -> torch.Tensor:
+def minimax_targets(batch: Batch, online: nn.Module, target: nn.Module, double_q: bool,
+                    action_gap: float = 0.0, mask: torch.Tensor | None = None,
+                    owner: torch.Tensor | None = None) -> torch.Tensor:
     """``R + Γ · Q_target(s', a*)`` with a* the argmax (controller) or argmin (environment) of
-    the online network (double Q) or of the target network, among available actions. ``[B]``."""
+    the online network (double Q) or of the target network, among available actions. ``[B]``.
+
+    With ``action_gap`` β > 0 (advantage learning) ``β · (V_target(s) − Q_target(s, a))`` is
+    subtracted; ``mask [P, A*]`` and ``owner [P]`` of all states are needed for ``V(s)``.
+    """
     chooser = online if double_q else target
     best = greedy_actions(chooser(batch.next_state), batch.next_mask, batch.next_owner)  # [B]
     next_value = target(batch.next_state).gather(1, best[:, None])[:, 0]
-    return batch.reward + batch.discount * next_value
+    y = batch.reward + batch.discount * next_value
+    if action_gap > 0:
+        q = target(batch.state)  # [B, A*]
+        v = state_values(q, mask[batch.state], owner[batch.state])
+        y = y - action_gap * (v - q.gather(1, batch.action[:, None])[:, 0])
+    return y
 
 
 def train_deep(
@@ -195,6 +213,10 @@ def train_deep(
     while learner.env_steps < config.total_steps:
         fraction = learner.env_steps / (config.exploration_fraction * config.total_steps)
         epsilon = linear_schedule(config.epsilon_start, config.epsilon_end, fraction)
+        learning_rate = linear_schedule(config.learning_rate, config.learning_rate_end,
+                                        learner.env_steps / config.total_steps)
+        for group in learner.optimizer.param_groups:
+            group["lr"] = learning_rate
 
         # --- act: T steps of ε-greedy play for whichever player owns each play's state
         states, actions, greedy_taken, rewards, discounts, successors, cut = ([] for _ in range(7))
@@ -237,7 +259,8 @@ def train_deep(
         if buffer.size >= config.learning_starts:
             for _ in range(config.gradient_steps):
                 batch = buffer.sample(config.batch_size, learner.generator)
-                y = minimax_targets(batch, network, target, config.double_q)
+                y = minimax_targets(batch, network, target, config.double_q,
+                                    config.action_gap, env.action_mask, env.owner)
                 q = network(batch.state).gather(1, batch.action[:, None])[:, 0]
                 loss = loss_fn(q, y)
                 learner.optimizer.zero_grad(set_to_none=True)
@@ -252,7 +275,8 @@ def train_deep(
 
         iteration = learner.env_steps // (N * T)
         if on_iteration is not None and iteration % log_every == 0:
-            stats = {"epsilon": epsilon, "td_loss": float(loss.detach()),  # the one host sync
+            stats = {"epsilon": epsilon, "learning_rate": learning_rate,
+                     "td_loss": float(loss.detach()),  # the one host sync
                      "gradient_steps": learner.gradient_steps}
             if on_iteration(learner, stats) is False:
                 break
