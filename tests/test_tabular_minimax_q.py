@@ -7,7 +7,7 @@ import torch
 from deepcsrl.envs import BatchedProductEnv
 from deepcsrl.exact import certified_probability, solve_discounted
 from deepcsrl.games import CONTROLLER, ENVIRONMENT, game_from_transitions
-from deepcsrl.learn import TabularConfig, train_tabular
+from deepcsrl.learn import TabularConfig, TabularLearner, train_tabular
 from deepcsrl.learn.tabular import greedy_actions, linear_schedule, state_values
 from deepcsrl.logic import translate
 from deepcsrl.product import Discounts, build_product
@@ -77,6 +77,36 @@ def test_advantage_learning_keeps_values_and_best_actions_and_widens_gaps():
     expected = v + (exact.q_values - v) / (1 - beta)
     learned = np.where(product.action_mask, learner.q.numpy(), np.nan)
     assert np.nanmax(np.abs(learned - expected)) < 0.03
-    assert certified_probability(product, learner.strategy(env))[product.start] == pytest.approx(0.6)
+    certified = certified_probability(product, learner.strategy(env))
+    assert certified[product.start] == pytest.approx(0.6)
     with pytest.raises(ValueError, match="action_gap"):
         TabularConfig(action_gap=1.0)
+
+
+@pytest.mark.filterwarnings("ignore:no state of the game carries")
+def test_epsilon_switch_targets_earn_nothing_and_do_not_discount():
+    # one controller state labelled a, b: copy 'good' (GF a & FG b) is in B, the other in C
+    game = game_from_transitions(["a", "b", "c", "d"], [CONTROLLER], {(0, 0): {0: 1.0}},
+                                 [["a", "b"]])
+    discounts = Discounts(0.5, 0.9, 0.95)
+    product = build_product(game, translate("(GF a & FG b) | (GF c & FG d)"), discounts)
+    A = product.num_game_actions
+    bad = next(p for p in range(product.num_states) if product.in_c[p] and not product.is_dummy[p])
+    good = next(p for p in range(product.num_states) if product.in_b[p])
+    switch = A + int(product.copy[good])
+    dummy = int(product.successors[bad, switch, 0])
+    q = torch.zeros(product.num_states, product.num_actions, dtype=torch.float64)
+    q[bad, switch] = 1.0  # the greedy action at `bad` is the switch into the good copy
+    q[dummy, 0] = 0.7
+    q[good, 0] = 0.4
+    env = BatchedProductEnv(product, 1, random_start=False, seed=0)
+    env.reset()
+    env.state[:] = bad
+    config = TabularConfig(total_steps=2, num_envs=1, alpha_start=1.0, alpha_end=1.0,
+                           epsilon_start=0.0, epsilon_end=0.0)
+    learner = train_tabular(env, config, TabularLearner(q.clone()))
+    # ε_j: reward 0, discount 1 → Q(bad, ε_j) = V(dummy) = 0.7; then ε' (a C* state):
+    # its own reward 0 and discount γ_C: 0.5 · V(good) = 0.5 · 0.4
+    assert learner.q[bad, switch].item() == pytest.approx(0.7)
+    assert learner.q[dummy, 0].item() == pytest.approx(0.2)
+    assert learner.env_steps == 2

@@ -1,19 +1,19 @@
 # Deep minimax-Q (DQN-style): a Q-network over product states, replay on the device, target
 # network, double Q-learning (argmax at controller states, argmin at environment states).
 name: deep
-total_steps: 250000000   # environment steps over all plays (relabeled siblings do not count)
+total_steps: 500000000   # environment steps over all plays (relabeled siblings do not count)
 eval_every: 4000000      # env steps between certifications (train.eval_every)
 num_envs: 256            # plays stepped at once
 episode_length: 1000     # steps before truncation (not terminal); restarts in a random state
 n_step: 32               # steps per play per iteration; returns run on through greedy steps only
 relabel: true            # counterfactual relabeling: each game step also for every DRA state/copy
 encoding: one_hot        # one_hot (embedding of the game state) or grid (one per coordinate)
-hidden: 128              # width of the MLP
-layers: 2                # ReLU layers after the summed feature embeddings
+hidden: 64               # width of the MLP (64 x 1 layer learned faster per second than 128 x 2)
+layers: 1                # ReLU layers after the summed feature embeddings
 buffer_size: 1000000     # replay capacity in transitions (kept on the training device)
 batch_size: 2048         # transitions per gradient step
 learning_starts: 50000   # transitions in the buffer before the first gradient step
-gradient_steps: 4        # gradient steps per iteration (num_envs * n_step env steps)
+gradient_steps: 8        # gradient steps per iteration (num_envs * n_step env steps)
 learning_rate: 0.001     # Adam, at the start ...
 learning_rate_end: 0.0001 # ... falling linearly to this over total_steps (the final strategy settles)
 target_tau: 0.05         # Polyak weight per target update; 1.0 = hard copy

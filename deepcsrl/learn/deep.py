@@ -48,7 +48,7 @@ LOSSES = ("huber", "mse")
 class DeepConfig:
     """Hyper-parameters of deep minimax-Q."""
 
-    total_steps: int = 250_000_000
+    total_steps: int = 500_000_000
     """Environment steps over all plays (relabeled siblings do not count)."""
     num_envs: int = 256
     """Plays stepped at once."""
@@ -58,13 +58,13 @@ class DeepConfig:
     """Steps per play per iteration; a transition runs on through up to ``n_step`` greedy steps."""
     relabel: bool = True
     """Counterfactual relabeling of every sampled game step (one-step siblings)."""
-    hidden: int = 128
-    layers: int = 2
+    hidden: int = 64
+    layers: int = 1
     buffer_size: int = 1_000_000
     batch_size: int = 2048
     learning_starts: int = 50_000
     """Transitions in the buffer before the first gradient step."""
-    gradient_steps: int = 4
+    gradient_steps: int = 8
     """Gradient steps per iteration (of ``num_envs · n_step`` env steps)."""
     learning_rate: float = 1e-3
     learning_rate_end: float = 1e-4
