@@ -79,10 +79,11 @@ def test_deep_is_the_default_agent_and_writes_its_files(tmp_path):
 
 def test_deep_resume_gives_the_same_network_as_an_uninterrupted_run(tmp_path):
     whole, parts = tmp_path / "whole", tmp_path / "parts"
-    assert train(whole, *TINY_DEEP).returncode == 0
-    first = train(parts, *TINY_DEEP, "train.stop_after_steps=20000")
+    grid = "agent.encoding=grid"  # the factored encoding, exercised end to end here
+    assert train(whole, *TINY_DEEP, grid).returncode == 0
+    first = train(parts, *TINY_DEEP, grid, "train.stop_after_steps=20000")
     assert first.returncode == 0, first.stderr
-    second = train(parts, *TINY_DEEP, "train.resume=true")
+    second = train(parts, *TINY_DEEP, grid, "train.resume=true")
     assert second.returncode == 0, second.stderr
     a = torch.load(whole / "checkpoint.pt", weights_only=False)["learner"]
     b = torch.load(parts / "checkpoint.pt", weights_only=False)["learner"]

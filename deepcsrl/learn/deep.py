@@ -48,7 +48,7 @@ LOSSES = ("huber", "mse")
 class DeepConfig:
     """Hyper-parameters of deep minimax-Q."""
 
-    total_steps: int = 500_000_000
+    total_steps: int = 250_000_000
     """Environment steps over all plays (relabeled siblings do not count)."""
     num_envs: int = 256
     """Plays stepped at once."""
@@ -56,7 +56,7 @@ class DeepConfig:
     """Steps before an episode is truncated (not terminal) and restarts in a random state."""
     n_step: int = 32
     """Steps per play per iteration; a transition runs on through up to ``n_step`` greedy steps."""
-    relabel: bool = True
+    relabel: bool = False
     """Counterfactual relabeling of every sampled game step (one-step siblings)."""
     hidden: int = 64
     layers: int = 1
