@@ -1,13 +1,12 @@
 # Deep minimax-Q (DQN-style): a Q-network over product states, replay on the device, target
 # network, double Q-learning (argmax at controller states, argmin at environment states).
 name: deep
-total_steps: 250000000   # environment steps over all plays (relabeled siblings do not count)
+total_steps: 500000000   # environment steps over all plays (relabeled siblings do not count)
 eval_every: 4000000      # env steps between certifications (train.eval_every)
 num_envs: 256            # plays stepped at once
 episode_length: 1000     # steps before truncation (not terminal); restarts in a random state
 n_step: 32               # steps per play per iteration; returns run on through greedy steps only
-relabel: false           # counterfactual relabeling: each game step also for every DRA state/copy
-                         # (off: on adversary it slowed deep learning down, see the README)
+relabel: true            # counterfactual relabeling: each game step also for every DRA state/copy
 encoding: one_hot        # one_hot (embedding of the game state) or grid (one per coordinate)
 hidden: 64               # width of the MLP (64 x 1 layer learned faster per second than 128 x 2)
 layers: 1                # ReLU layers after the summed feature embeddings

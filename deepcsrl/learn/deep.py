@@ -13,9 +13,11 @@ Then ``gradient_steps`` minibatches regress
                                                 argmin_a' Q(s', a') at environment states
 
 (double Q-learning: the online network picks a*, the target network values it; without
-``double_q`` the target network does both), with the Huber or squared loss, gradient clipping and
-Adam; the target network follows the online one by Polyak averaging (``target_tau`` < 1) or hard
-copies every ``target_update_every`` gradient steps (``target_tau`` = 1).
+``double_q`` the target network does both; with ``action_gap`` β > 0 the target also subtracts
+``β · (V_target(s) − Q_target(s, a))``, advantage learning), with the squared or Huber loss,
+gradient clipping and Adam (step size annealed linearly); the target network follows the
+online one by Polyak averaging (``target_tau`` < 1) or hard copies every
+``target_update_every`` gradient steps (``target_tau`` = 1).
 
 Rewards are multiplied by one global ``reward_scale`` (default ``1 / max reward`` = ``1/(1-γ_B)``,
 so a B visit is worth 1 and values lie in [0, 1/(1-γ_B)]); this leaves every strategy unchanged,
@@ -48,7 +50,7 @@ LOSSES = ("huber", "mse")
 class DeepConfig:
     """Hyper-parameters of deep minimax-Q."""
 
-    total_steps: int = 250_000_000
+    total_steps: int = 500_000_000
     """Environment steps over all plays (relabeled siblings do not count)."""
     num_envs: int = 256
     """Plays stepped at once."""
@@ -56,7 +58,7 @@ class DeepConfig:
     """Steps before an episode is truncated (not terminal) and restarts in a random state."""
     n_step: int = 32
     """Steps per play per iteration; a transition runs on through up to ``n_step`` greedy steps."""
-    relabel: bool = False
+    relabel: bool = True
     """Counterfactual relabeling of every sampled game step (one-step siblings)."""
     hidden: int = 64
     layers: int = 1
