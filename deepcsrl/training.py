@@ -21,8 +21,11 @@ Core packages never import this module.
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import signal
 import sys
+import threading
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -98,6 +101,24 @@ def _save_checkpoint(path: Path, learner, env: BatchedProductEnv, extra: dict) -
         **extra,
     }
     write_atomic(path, lambda temporary: torch.save(state, temporary))
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """Turn SIGTERM into KeyboardInterrupt while training (main thread only), so that a killed
+    run still leaves its checkpoint and results."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def train(cfg: DictConfig, out_dir: str | Path) -> dict:
@@ -204,8 +225,16 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
             last["checkpoint"] = now
         return stop_after is None or step < int(stop_after)
 
-    learner = train_agent(env, config, learner, on_iteration, log_every=int(cfg.train.log_every))
+    interrupted = False
+    with _sigterm_as_interrupt():
+        try:
+            train_agent(env, config, learner, on_iteration, log_every=int(cfg.train.log_every))
+        except KeyboardInterrupt:  # Ctrl-C or kill: keep what was learned, write the results
+            interrupted = True
     print(file=sys.stderr)
+    if interrupted:
+        log.warning("interrupted at %d env steps: saving the checkpoint, certifying the greedy "
+                    "strategy and writing the results", learner.env_steps)
     _save_checkpoint(checkpoint_path, learner, env, checkpoint_extra())
     final = evaluate(learner)
     seconds = time.perf_counter() - started
@@ -217,6 +246,7 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
         "seconds": seconds,
         "sps": learner.env_steps / seconds,
         "finished": learner.env_steps >= config.total_steps,
+        "interrupted": interrupted,
         "discounts": dict(zip(("gamma_c", "gamma_b", "gamma"), setup.discounts.as_tuple())),
         "start": {
             "certified_probability": final["start"],

@@ -1,8 +1,10 @@
 """scripts/train.py end to end with tiny budgets: files written, exact optimum reported, resume."""
 
 import json
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -90,6 +92,28 @@ def test_deep_resume_gives_the_same_network_as_an_uninterrupted_run(tmp_path):
     assert a["env_steps"] == b["env_steps"] and a["gradient_steps"] == b["gradient_steps"]
     for name, tensor in a["network"].items():
         assert torch.equal(tensor, b["network"][name]), name
+
+
+def test_an_interrupted_run_still_writes_its_checkpoint_and_results(tmp_path):
+    run_dir, log = tmp_path / "run", tmp_path / "output.txt"
+    with log.open("w") as output:  # a file, not a pipe: nobody reads while it runs
+        process = subprocess.Popen(
+            [sys.executable, str(ROOT / "scripts" / "train.py"), *TINY,
+             "agent.total_steps=10000000000", f"hydra.run.dir={run_dir}"],
+            stdout=output, stderr=subprocess.STDOUT, cwd=ROOT)
+        deadline = time.monotonic() + 120
+        while not (run_dir / "best_checkpoint.pt").exists():  # learning has begun
+            assert process.poll() is None and time.monotonic() < deadline
+            time.sleep(0.2)
+        process.send_signal(signal.SIGTERM)
+        process.wait(timeout=120)
+    assert process.returncode == 0, log.read_text()[-2000:]
+    assert "interrupted at" in log.read_text()
+    data = json.loads((run_dir / "train_result.json").read_text())
+    assert data["interrupted"] and not data["finished"]
+    assert 0 < data["env_steps"] < 10000000000
+    saved = torch.load(run_dir / "checkpoint.pt", weights_only=False)
+    assert saved["learner"]["env_steps"] == data["env_steps"]
 
 
 def test_bad_configs_fail_clearly(tmp_path):
