@@ -41,7 +41,8 @@ from deepcsrl.envs.batched import BatchedProductEnv
 from deepcsrl.learn.networks import QNetwork, product_features
 from deepcsrl.learn.relabel import Relabeler
 from deepcsrl.learn.replay import Batch, ReplayBuffer
-from deepcsrl.learn.tabular import greedy_actions, linear_schedule, state_values
+from deepcsrl.learn.rollout import epsilon_greedy_rollout, greedy_actions, state_values
+from deepcsrl.learn.tabular import linear_schedule
 
 LOSSES = ("huber", "mse")
 
@@ -204,7 +205,6 @@ def train_deep(
         on_iteration: called every ``log_every`` iterations with the learner and the latest
             statistics (``epsilon``, ``td_loss``, ``gradient_steps``); returning False stops.
     """
-    device = env.device
     network, target, buffer = learner.network, learner.target, learner.buffer
     relabeler = Relabeler(env) if config.relabel else None
     scale = learner.reward_scale
@@ -221,27 +221,10 @@ def train_deep(
             group["lr"] = learning_rate
 
         # --- act: T steps of ε-greedy play for whichever player owns each play's state
-        states, actions, greedy_taken, rewards, discounts, successors, cut = ([] for _ in range(7))
-        for _ in range(T):
-            state = env.state
-            mask = env.action_mask[state]  # [N, A*]
-            with torch.no_grad():
-                greedy = greedy_actions(network(state), mask, env.owner[state])
-            random = torch.multinomial(mask.to(torch.float32), 1, generator=env.generator)[:, 0]
-            explore = torch.rand(N, generator=env.generator, device=device) < epsilon
-            action = torch.where(explore, random, greedy)
-            step = env.step(action, check=False)
-            states.append(state)
-            actions.append(action)
-            greedy_taken.append(action == greedy)
-            rewards.append(step.reward)
-            discounts.append(step.discount)
-            successors.append(step.next_state)  # the true successor, also when truncated
-            cut.append(step.truncated)
-        state, action, successor = (torch.stack(x) for x in (states, actions, successors))
-        returns, products, ends = n_step_transitions(torch.stack(rewards), torch.stack(discounts),
-                                                     successor, torch.stack(greedy_taken),
-                                                     torch.stack(cut))
+        played = epsilon_greedy_rollout(env, network, epsilon, T, torch.float32)
+        state, action, successor = played.state, played.action, played.next_state  # [T, N]
+        returns, products, ends = n_step_transitions(played.reward, played.discount, successor,
+                                                     played.greedy, played.truncated)
         new = {"state": state.view(-1), "action": action.view(-1), "reward": returns.view(-1),
                "discount": products.view(-1), "next_state": ends.view(-1)}
         if relabeler is not None:  # one-step siblings of every game step (column 0 is original)

@@ -29,8 +29,7 @@ import torch
 
 from deepcsrl.envs.batched import BatchedProductEnv
 from deepcsrl.learn.relabel import Relabeler
-
-CONTROLLER = 0
+from deepcsrl.learn.rollout import epsilon_greedy_rollout, greedy_actions, state_values
 
 
 @dataclass
@@ -71,23 +70,6 @@ class TabularConfig:
         if self.relabel and self.lam > 0:
             raise ValueError("relabel=true needs one-step targets (lam=0): a relabeled play would "
                              "follow a different automaton path through the rollout")
-
-
-def greedy_actions(q: torch.Tensor, mask: torch.Tensor, owner: torch.Tensor) -> torch.Tensor:
-    """Argmax over available actions where ``owner`` is the controller, argmin elsewhere.
-
-    Shapes: ``q, mask [..., A]``, ``owner [...]`` → ``[...]``. Ties go to the lowest action index.
-    """
-    best_max = torch.where(mask, q, -torch.inf).argmax(dim=-1)
-    best_min = torch.where(mask, q, torch.inf).argmin(dim=-1)
-    return torch.where(owner == CONTROLLER, best_max, best_min)
-
-
-def state_values(q: torch.Tensor, mask: torch.Tensor, owner: torch.Tensor) -> torch.Tensor:
-    """``V(s) = max_a Q(s, a)`` at controller states, ``min_a`` elsewhere (available actions)."""
-    v_max = torch.where(mask, q, -torch.inf).amax(dim=-1)
-    v_min = torch.where(mask, q, torch.inf).amin(dim=-1)
-    return torch.where(owner == CONTROLLER, v_max, v_min)
 
 
 def linear_schedule(start: float, end: float, fraction: float) -> float:
@@ -151,29 +133,12 @@ def train_tabular(
         alpha = linear_schedule(config.alpha_start, config.alpha_end, fraction)
 
         # --- act: T steps of ε-greedy play for whichever player owns each play's state
-        states, actions, greedy_taken, rewards, discounts, successors, cut = ([] for _ in range(7))
-        for _ in range(T):
-            state = env.state
-            mask = env.action_mask[state]  # [N, A]
-            greedy = greedy_actions(q[state], mask, env.owner[state])
-            random = torch.multinomial(mask.to(torch.float64), 1, generator=env.generator)[:, 0]
-            explore = torch.rand(N, generator=env.generator, device=device,
-                                 dtype=torch.float64) < epsilon
-            action = torch.where(explore, random, greedy)
-            step = env.step(action, check=False)
-            states.append(state)
-            actions.append(action)
-            greedy_taken.append(action == greedy)
-            rewards.append(step.reward)
-            discounts.append(step.discount)
-            successors.append(step.next_state)  # the true successor, also when truncated
-            cut.append(step.truncated)
-
-        state, action, successor = (torch.stack(x) for x in (states, actions, successors))
+        played = epsilon_greedy_rollout(env, lambda states: q[states], epsilon, T, torch.float64)
+        state, action, successor = played.state, played.action, played.next_state  # [T, N]
         weight = torch.ones(T, N, dtype=torch.float64, device=device)  # [T, N]
         if config.lam > 0:
-            targets = _lambda_returns(q, env, config.lam, rewards, discounts, successor,
-                                      greedy_taken, cut)
+            targets = _lambda_returns(q, env, config.lam, played.reward, played.discount,
+                                      successor, played.greedy, played.truncated)
         else:  # one-step targets, for every DRA state and copy where relabeling
             if relabeler is not None:
                 relabeled = relabeler.expand(state.view(-1), action.view(-1), successor.view(-1))

@@ -1,0 +1,70 @@
+"""ε-greedy play of both players in a batched environment, shared by the learners."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import torch
+
+from deepcsrl.envs.batched import BatchedProductEnv
+
+CONTROLLER = 0
+
+
+def greedy_actions(q: torch.Tensor, mask: torch.Tensor, owner: torch.Tensor) -> torch.Tensor:
+    """Argmax over available actions where ``owner`` is the controller, argmin elsewhere.
+
+    Shapes: ``q, mask [..., A]``, ``owner [...]`` → ``[...]``. Ties go to the lowest action index.
+    """
+    best_max = torch.where(mask, q, -torch.inf).argmax(dim=-1)
+    best_min = torch.where(mask, q, torch.inf).argmin(dim=-1)
+    return torch.where(owner == CONTROLLER, best_max, best_min)
+
+
+def state_values(q: torch.Tensor, mask: torch.Tensor, owner: torch.Tensor) -> torch.Tensor:
+    """``V(s) = max_a Q(s, a)`` at controller states, ``min_a`` elsewhere (available actions)."""
+    v_max = torch.where(mask, q, -torch.inf).amax(dim=-1)
+    v_min = torch.where(mask, q, torch.inf).amin(dim=-1)
+    return torch.where(owner == CONTROLLER, v_max, v_min)
+
+
+@dataclass
+class Rollout:
+    """``T`` steps of ``N`` plays; every field has shape ``[T, N]``.
+
+    ``next_state`` is the true successor, also where the episode was truncated after the step
+    (``truncated``); ``greedy`` says whether the action taken was the greedy one.
+    """
+
+    state: torch.Tensor
+    action: torch.Tensor
+    greedy: torch.Tensor
+    reward: torch.Tensor
+    discount: torch.Tensor
+    next_state: torch.Tensor
+    truncated: torch.Tensor
+
+
+@torch.no_grad()
+def epsilon_greedy_rollout(env: BatchedProductEnv, q_values: Callable[[torch.Tensor], torch.Tensor],
+                           epsilon: float, steps: int, dtype: torch.dtype) -> Rollout:
+    """Every play takes ``steps`` steps; at each, whoever owns the state acts greedily on
+    ``q_values(states) [N, A*]`` (argmax for the controller, argmin for the environment) or, with
+    probability ε, uniformly among the available actions. ``dtype`` is that of the random draws
+    (it fixes how the generator is consumed, so a learner's runs stay reproducible)."""
+    N, device = env.num_envs, env.device
+    columns: dict[str, list[torch.Tensor]] = {name: [] for name in Rollout.__dataclass_fields__}
+    for _ in range(steps):
+        state = env.state
+        mask = env.action_mask[state]  # [N, A*]
+        greedy = greedy_actions(q_values(state), mask, env.owner[state])
+        random = torch.multinomial(mask.to(dtype), 1, generator=env.generator)[:, 0]
+        explore = torch.rand(N, generator=env.generator, device=device, dtype=dtype) < epsilon
+        action = torch.where(explore, random, greedy)
+        step = env.step(action, check=False)
+        for name, value in (("state", state), ("action", action), ("greedy", action == greedy),
+                            ("reward", step.reward), ("discount", step.discount),
+                            ("next_state", step.next_state), ("truncated", step.truncated)):
+            columns[name].append(value)
+    return Rollout(**{name: torch.stack(values) for name, values in columns.items()})
