@@ -77,6 +77,8 @@ class ProductGame:
         fin, inf: ``bool [P, k]``, the automaton marks of the state's edge, for every pair
             (all False at dummies): what the LTL formula's satisfaction depends on.
         in_b, in_c: ``bool [P]``, membership in B* and C* of the k-copy game's single pair.
+        next_dra_state: ``int64 [S, Q]``, ``δ(q, L(s))``: the automaton's step on reading game
+            state s in DRA state q (over all combinations, kept or not).
         start: index of ``(s0, q0, 0)``.
     """
 
@@ -96,6 +98,7 @@ class ProductGame:
     inf: np.ndarray
     in_b: np.ndarray
     in_c: np.ndarray
+    next_dra_state: np.ndarray
     start: int
     _index: np.ndarray  # int64 [S * Q * C]: compact index of each full index, or -1
 
@@ -289,7 +292,8 @@ def build_product(
     start = int(index[(game.start * Q + automaton.initial) * C])
     arrays = dict(game_state=s, dra_state=q, copy=c, owner=owner, action_mask=mask,
                   successors=successors, probabilities=probabilities, reward=reward,
-                  discount=discount, fin=fin, inf=inf, in_b=in_b, in_c=in_c)
+                  discount=discount, fin=fin, inf=inf, in_b=in_b, in_c=in_c,
+                  next_dra_state=next_q)
     for value in arrays.values():
         value.setflags(write=False)
     return ProductGame(game=game, automaton=automaton, discounts=discounts, start=start,

@@ -12,13 +12,12 @@ truncation is not a terminal state (learners bootstrap from ``next_state``).
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 
-from deepcsrl.product import ProductGame, game_letters
+from deepcsrl.product import ProductGame
 
 
 @dataclass
@@ -81,11 +80,8 @@ class BatchedProductEnv:
         # DRA state after game state s is read in DRA state q, and the index of every
         # (s, q, copy) (-1 where that combination is not part of the product)
         S, Q, C = product.game.num_states, product.automaton.num_states, product.num_copies
-        with warnings.catch_warnings():  # build_product already warned about unused labels
-            warnings.simplefilter("ignore")
-            letters = game_letters(product.game, product.automaton)
         self.num_pairs = product.num_pairs
-        self.automaton_step = tensor(product.automaton.delta[:, letters].T, torch.int64)  # [S, Q]
+        self.automaton_step = tensor(product.next_dra_state, torch.int64)  # [S, Q]
         s, q, c = np.meshgrid(np.arange(S), np.arange(Q), np.arange(C), indexing="ij")
         self.product_index = tensor(product.encode(s, q, c), torch.int64)  # [S, Q, C]
         self._starts = tensor(np.flatnonzero(~product.is_dummy), torch.int64)

@@ -41,8 +41,13 @@ from deepcsrl.envs.batched import BatchedProductEnv
 from deepcsrl.learn.networks import QNetwork, product_features
 from deepcsrl.learn.relabel import Relabeler
 from deepcsrl.learn.replay import Batch, ReplayBuffer
-from deepcsrl.learn.rollout import epsilon_greedy_rollout, greedy_actions, state_values
-from deepcsrl.learn.tabular import linear_schedule
+from deepcsrl.learn.rollout import (
+    epsilon_greedy_rollout,
+    greedy_actions,
+    greedy_strategy,
+    linear_schedule,
+    state_values,
+)
 
 LOSSES = ("huber", "mse")
 
@@ -135,9 +140,7 @@ class DeepLearner:
 
     def strategy(self, env: BatchedProductEnv) -> np.ndarray:
         """The greedy strategy of both players: ``int64 [P]``."""
-        states = torch.arange(env.num_states, device=env.device)
-        return greedy_actions(self.q_values(states), env.action_mask,
-                              env.owner[states]).cpu().numpy()
+        return greedy_strategy(self.q_values, env)
 
     def state_dict(self) -> dict:
         return {"network": self.network.state_dict(), "target": self.target.state_dict(),

@@ -1,10 +1,12 @@
-"""ε-greedy play of both players in a batched environment, shared by the learners."""
+"""What both learners share: ε-greedy play of both players in a batched environment, greedy
+action choice by owner, and linear schedules."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 
 from deepcsrl.envs.batched import BatchedProductEnv
@@ -27,6 +29,18 @@ def state_values(q: torch.Tensor, mask: torch.Tensor, owner: torch.Tensor) -> to
     v_max = torch.where(mask, q, -torch.inf).amax(dim=-1)
     v_min = torch.where(mask, q, torch.inf).amin(dim=-1)
     return torch.where(owner == CONTROLLER, v_max, v_min)
+
+
+def greedy_strategy(q_values: Callable[[torch.Tensor], torch.Tensor],
+                    env: BatchedProductEnv) -> np.ndarray:
+    """The greedy strategy of both players on every product state: ``int64 [P]``."""
+    states = torch.arange(env.num_states, device=env.device)
+    return greedy_actions(q_values(states), env.action_mask, env.owner).cpu().numpy()
+
+
+def linear_schedule(start: float, end: float, fraction: float) -> float:
+    """``start`` at fraction 0, ``end`` from fraction 1 on, linear between."""
+    return start + (end - start) * min(max(fraction, 0.0), 1.0)
 
 
 @dataclass

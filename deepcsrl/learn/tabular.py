@@ -29,7 +29,12 @@ import torch
 
 from deepcsrl.envs.batched import BatchedProductEnv
 from deepcsrl.learn.relabel import Relabeler
-from deepcsrl.learn.rollout import epsilon_greedy_rollout, greedy_actions, state_values
+from deepcsrl.learn.rollout import (
+    epsilon_greedy_rollout,
+    greedy_strategy,
+    linear_schedule,
+    state_values,
+)
 
 
 @dataclass
@@ -72,10 +77,6 @@ class TabularConfig:
                              "follow a different automaton path through the rollout")
 
 
-def linear_schedule(start: float, end: float, fraction: float) -> float:
-    return start + (end - start) * min(max(fraction, 0.0), 1.0)
-
-
 @dataclass
 class TabularLearner:
     """The Q-table and the counters of a run (everything a checkpoint needs)."""
@@ -94,8 +95,7 @@ class TabularLearner:
 
     def strategy(self, env: BatchedProductEnv) -> np.ndarray:
         """The greedy strategy of both players: ``int64 [P]``."""
-        states = torch.arange(env.num_states, device=env.device)
-        return greedy_actions(self.q, env.action_mask, env.owner[states]).cpu().numpy()
+        return greedy_strategy(self.q_values, env)
 
     def state_dict(self) -> dict:
         return {"q": self.q.cpu(), "env_steps": self.env_steps}
