@@ -33,11 +33,17 @@ def storm_formula(f) -> str:
 
 
 def induced_mdp(product, strategy):
-    """DRN text of the environment's MDP under a controller strategy, over the states where the
-    game takes a step (ε-chains are followed; a chain that switches forever goes to a sink
-    labeled STUCK), and the MDP state of each product state."""
+    """DRN text of the environment's MDP under a controller strategy (pure ``[P]`` or randomized
+    ``[P, A*]``, whose ε-switches are pure), over the states where the game takes a step (ε-chains
+    are followed; a chain that switches forever goes to a sink labeled STUCK), and the MDP state of
+    each product state."""
     P, A = product.num_states, product.num_game_actions
     controller = product.owner == CONTROLLER
+    if strategy.ndim == 2:  # randomized: the controller's one action mixes its support
+        weights = strategy
+        strategy = strategy.argmax(axis=1)
+    else:
+        weights = np.eye(product.num_actions)[strategy]
     switching = controller & (strategy >= A)
     resolved = np.full(P, -2)
     for p in range(P):
@@ -70,9 +76,12 @@ def induced_mdp(product, strategy):
             choices += 1
             lines.append(f"\taction {a}")
             merged = {}
-            for t, prob in zip(product.successors[p, a], product.probabilities[p, a]):
-                if prob > 0:
-                    merged[state_of(t)] = merged.get(state_of(t), 0) + prob
+            mix = np.flatnonzero(weights[p] > 0) if controller[p] else [a]
+            for b in mix:
+                w = weights[p, b] if controller[p] else 1.0
+                for t, prob in zip(product.successors[p, b], product.probabilities[p, b]):
+                    if prob > 0:
+                        merged[state_of(t)] = merged.get(state_of(t), 0) + w * prob
             lines += [f"\t\t{t} : {float(prob)!r}" for t, prob in sorted(merged.items())]
     lines += [f"state {sink} {STUCK}" + (" init" if start == sink else ""), "\taction 0",
               f"\t\t{sink} : 1"]

@@ -85,3 +85,42 @@ def test_case_studies_with_their_discounted_optimal_strategies(case, tmp_path):
     product = build_product(game, translate(formula))
     strategy = solve_discounted(product).strategy
     compare(product, strategy, formula, tmp_path)
+
+
+def random_distribution(rng, product, switch_probability=0.2):
+    """A randomized controller strategy: uniform over a random non-empty subset of each
+    controller state's game actions, or (sometimes) a pure ε-switch."""
+    distribution = np.zeros(product.action_mask.shape)
+    pure = random_strategy(rng, product, switch_probability)
+    for p in range(product.num_states):
+        allowed = np.flatnonzero(product.action_mask[p])
+        game_actions = allowed[allowed < product.num_game_actions]
+        if product.owner[p] != CONTROLLER or pure[p] >= product.num_game_actions \
+                or len(game_actions) == 0:
+            distribution[p, pure[p]] = 1.0
+            continue
+        chosen = rng.choice(game_actions, size=int(rng.integers(min(2, len(game_actions)),
+                                                             len(game_actions) + 1)),
+                            replace=False)
+        weights = rng.integers(1, 4, size=len(chosen)).astype(float)
+        distribution[p, chosen] = weights / weights.sum()
+    return distribution
+
+
+@pytest.mark.filterwarnings("ignore:no state of the game carries")
+def test_randomized_strategies_agree_with_storm(tmp_path):
+    rng = np.random.default_rng(5)
+    templates = ["GF p", "FG q", "GF p & FG !q", "(GF p & FG q) | (GF q & FG !p)",
+                 "G(p -> F q)", "F G p | G F q"]
+    values, mixed_states, multi_pair = [], 0, 0
+    for case in range(30):
+        game = random_game(rng)
+        formula = templates[case % len(templates)]
+        product = build_product(game, translate(formula))
+        multi_pair += product.num_pairs > 1
+        distribution = random_distribution(rng, product)
+        mixed_states += int(((distribution > 0).sum(axis=1) > 1).sum())
+        values.append(compare(product, distribution, formula, tmp_path))
+    values = np.concatenate(values)
+    assert mixed_states > 30 and multi_pair >= 2
+    assert ((values > 1e-6) & (values < 1 - 1e-6)).sum() >= 15

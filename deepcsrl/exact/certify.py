@@ -1,7 +1,9 @@
 """Exact satisfaction probabilities: certify a controller strategy, and bound the optimum.
 
-A controller strategy is pure and memoryless on the k-copy product G* (its memory is the DRA
-state and the copy). Its **certified probability** is the probability that the play satisfies
+A controller strategy is memoryless on the k-copy product G* (its memory is the DRA state and
+the copy): pure (one action per state) or randomized (a distribution over the state's game actions,
+e.g. uniform over a tolerance set; an ε-switch is only ever played purely). Its **certified
+probability** is the probability that the play satisfies
 the LTL formula against the environment's worst response, computed from the model:
 
 1. fix the strategy: the environment's MDP remains;
@@ -118,22 +120,81 @@ def fix_strategy(product: ProductGame, strategy: np.ndarray, player: int,
     return mask
 
 
+def check_distribution(product: ProductGame, distribution: np.ndarray) -> np.ndarray:
+    """Validate a randomized controller strategy ``float [P, A*]`` (rows at environment states are
+    ignored): at each controller state non-negative weights on available actions summing to 1, and
+    an ε-switch only with weight 1. Returns it as float64."""
+    distribution = np.asarray(distribution, dtype=np.float64)
+    if distribution.shape != product.action_mask.shape:
+        raise DeepCSRLError(f"a randomized strategy needs shape {list(product.action_mask.shape)} "
+                            f"(a distribution over actions per product state), got "
+                            f"{list(distribution.shape)}")
+    states = np.flatnonzero(product.owner == CONTROLLER)
+    rows, mask = distribution[states], product.action_mask[states]
+    problems = [
+        (~np.isfinite(rows).all(axis=1) | (rows < 0).any(axis=1), "negative or non-finite weights"),
+        (((rows > 0) & ~mask).any(axis=1), "weight on an unavailable action"),
+        (np.abs(rows.sum(axis=1) - 1.0) > 1e-9, "weights that do not sum to 1"),
+        (((rows[:, product.num_game_actions:] > 0).any(axis=1)
+          & ((rows > 0).sum(axis=1) > 1)), "an ε-switch mixed with other actions"),
+    ]
+    for bad, what in problems:
+        if bad.any():
+            p = states[np.flatnonzero(bad)[0]]
+            raise DeepCSRLError(f"the randomized strategy has {what} in state {p} "
+                                f"({product.describe(p)}): {distribution[p].tolist()}")
+    return distribution
+
+
+def _mixed_controller_mdp(product: ProductGame, distribution: np.ndarray) -> MDP:
+    """The environment's MDP when the controller plays ``distribution``: each controller state
+    keeps one action (its most likely one) whose successors are those of every action in the
+    support, weighted; branching widens to ``K · (largest support)``."""
+    controller = product.owner == CONTROLLER
+    P, A, K = product.successors.shape
+    support = (distribution > 0) & controller[:, None]
+    width = max(int(support.sum(axis=1).max(initial=1)), 1)
+    successors = np.zeros((P, A, K * width), dtype=product.successors.dtype)
+    probabilities = np.zeros((P, A, K * width))
+    successors[:, :, :K], probabilities[:, :, :K] = product.successors, product.probabilities
+    kept = distribution.argmax(axis=1)
+    states = np.flatnonzero(controller)
+    successors[states, kept[states]] = 0
+    probabilities[states, kept[states]] = 0.0
+    slot = np.zeros(P, dtype=np.int64)  # next free block of K columns per controller state
+    for a in range(A):
+        chosen = states[support[states, a]]
+        columns = slot[chosen, None] * K + np.arange(K)[None, :]  # [m, K]
+        successors[chosen[:, None], kept[chosen, None], columns] = product.successors[chosen, a]
+        probabilities[chosen[:, None], kept[chosen, None], columns] = (
+            distribution[chosen, a, None] * product.probabilities[chosen, a])
+        slot[chosen] += 1
+    return MDP(successors, probabilities, fix_strategy(product, kept, CONTROLLER))
+
+
 def certified_probability(product: ProductGame, strategy: np.ndarray) -> np.ndarray:
     """Worst-case probability of satisfying the formula under a controller strategy.
 
     Args:
-        strategy: ``int [P]``, the controller's action at each of its states (entries at
-            environment states are ignored).
+        strategy: pure, ``int [P]``: the controller's action at each of its states; or
+            randomized, ``float [P, A*]``: a distribution over each controller state's actions
+            (see :func:`check_distribution`). Entries at environment states are ignored.
 
     Returns:
         ``float64 [P]``: from each product state, the minimum over all environment strategies
         (with any memory) of the probability that the play satisfies the formula.
     """
-    strategy = _check_strategy(product, strategy, CONTROLLER)
     controller = product.owner == CONTROLLER
-    mask = fix_strategy(product, strategy, CONTROLLER)
-    steps = ~product.is_dummy & ~(controller & product.is_epsilon(strategy))
-    mdp = MDP(product.successors, product.probabilities, mask)
+    if np.ndim(strategy) == 2:
+        distribution = check_distribution(product, strategy)
+        switches = (distribution[:, product.num_game_actions:] > 0).any(axis=1)
+        mdp = _mixed_controller_mdp(product, distribution)
+    else:
+        strategy = _check_strategy(product, strategy, CONTROLLER)
+        switches = product.is_epsilon(strategy)
+        mdp = MDP(product.successors, product.probabilities,
+                  fix_strategy(product, strategy, CONTROLLER))
+    steps = ~product.is_dummy & ~(controller & switches)
     # the environment maximizes the Streett complement ∀i: Inf(C_i) | Fin(B_i)
     target = streett_winning_components(mdp, product.fin & steps[:, None],
                                         product.inf & steps[:, None])
