@@ -40,6 +40,9 @@ train:
   resume: false               # continue from the run dir's checkpoint.pt
   stop_after_steps: null      # stop early (as if interrupted) after this many env steps
   figure_every_eval: true     # add the strategy figure to TensorBoard at every evaluation
+  tolerance: 0.0              # 0: the run's strategy is the greedy one; > 0: the controller mixes
+                              # uniformly over game actions within tolerance*|max Q| of the best
+  report_tolerances: [0.001, 0.01]  # also certify the mixed strategy at these tolerances (history)
 
 hydra:
   run:

@@ -36,6 +36,8 @@ from omegaconf import DictConfig, OmegaConf
 
 from deepcsrl.envs import BatchedProductEnv
 from deepcsrl.exact import certified_probability, optimum_bounds
+from deepcsrl.exact import q_values as exact_q_values
+from deepcsrl.exact.diagnose import diagnose_strategy
 from deepcsrl.experiment import (
     ConfigError,
     build_setup,
@@ -178,13 +180,24 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
         q = current.q_values(torch.tensor([product.start], device=device))[0]
         return float(q[env.action_mask[product.start]].max())
 
+    tolerance = float(cfg.train.tolerance)
+    exact_q = exact_q_values(bounds.product, bounds.attempts[0].solution.values)
+
     def evaluate(current) -> dict:
-        strategy = current.strategy(env)
+        """Certify the run's strategy (greedy, or tolerance-mixed with train.tolerance > 0),
+        diagnose the greedy one against the exact discounted game, and certify the mixed
+        strategy at each of train.report_tolerances."""
+        greedy = current.strategy(env)
+        strategy = current.strategy(env, tolerance) if tolerance > 0 else greedy
         certified = certified_probability(product, strategy)
         table = grid_table(setup.grid, product, certified)
+        diagnosis = diagnose_strategy(product, greedy, exact_q)
+        mixed = {str(tau): float(certified_probability(product, current.strategy(env, tau))[
+            product.start]) for tau in cfg.train.report_tolerances}
         return {"env_steps": current.env_steps, "strategy": strategy, "certified": certified,
                 "start": float(certified[product.start]), "grid": table,
-                "grid_mean": _grid_mean(table)}
+                "grid_mean": _grid_mean(table), "wrong_states": diagnosis.wrong_states,
+                "worst_gap": diagnosis.worst_gap, "mixed": mixed}
 
     def checkpoint_extra() -> dict:
         return {"agent": cfg.agent.name, "best": best, "next_eval": next_eval,
@@ -207,9 +220,17 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
             result = evaluate(current)
             latest["certified"] = result["start"]
             history.append({"env_steps": step, "certified_probability": result["start"],
-                            "certified_grid_mean": result["grid_mean"]})
+                            "certified_grid_mean": result["grid_mean"],
+                            "wrong_states": result["wrong_states"],
+                            "worst_gap": result["worst_gap"],
+                            "mixed_certified_probability": result["mixed"]})
             writer.add_scalar("eval/certified_probability", result["start"], step)
             writer.add_scalar("eval/certified_grid_mean", result["grid_mean"], step)
+            writer.add_scalar("eval/wrong_states", result["wrong_states"], step)
+            writer.add_scalar("eval/worst_gap", result["worst_gap"], step)
+            for tau, value in result["mixed"].items():
+                writer.add_scalar(f"eval/mixed_certified_probability/tolerance_{tau}", value,
+                                  step)
             if result["start"] > best["certified_probability"]:
                 best = {"certified_probability": result["start"], "env_steps": step,
                         "certified_grid_mean": result["grid_mean"]}
@@ -255,6 +276,9 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
             "q_value": q_start(learner),
         },
         "best": best,
+        "strategy": {"tolerance": tolerance, "wrong_states": final["wrong_states"],
+                     "worst_gap": final["worst_gap"],
+                     "mixed_certified_probability": final["mixed"]},
         "grid": {"certified_probability": final["grid"], "optimum_lower": optimum_grid,
                  "certified_mean": final["grid_mean"], "optimum_mean": _grid_mean(optimum_grid)},
         "history": history,
@@ -263,7 +287,9 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
     write_json(out_dir / "train_result.json", result)
     figure = out_dir / "strategy.png"
     optimum = result["start"]["optimum_lower"]
-    plot_grid_strategy(setup.grid, product, final["strategy"], final["certified"], figure,
+    shown = final["strategy"]  # a mixed strategy is drawn by its most likely action
+    shown = shown.argmax(axis=1) if shown.ndim == 2 else shown
+    plot_grid_strategy(setup.grid, product, shown, final["certified"], figure,
                        title=f"{cfg.agent.name} after {learner.env_steps:,} steps: certified "
                              f"{final['start']:.4f} (optimum {optimum:.4f})")
     if cfg.train.figure_every_eval:

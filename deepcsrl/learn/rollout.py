@@ -38,6 +38,28 @@ def greedy_strategy(q_values: Callable[[torch.Tensor], torch.Tensor],
     return greedy_actions(q_values(states), env.action_mask, env.owner).cpu().numpy()
 
 
+def tolerance_strategy(q_values: Callable[[torch.Tensor], torch.Tensor], env: BatchedProductEnv,
+                       tolerance: float) -> np.ndarray:
+    """A randomized controller strategy (Mungojerrie's ``--tolerance``): uniform over the game
+    actions whose Q is within ``tolerance · |max Q|`` of the best, so that a stall whose Q is
+    within the learner's error of progress is never played forever. Where the best action is an
+    ε-switch it is played purely; environment states get their greedy action.
+
+    Returns ``float64 [P, A*]``, one distribution per state (rows sum to 1).
+    """
+    states = torch.arange(env.num_states, device=env.device)
+    q = q_values(states).double()
+    mask, owner = env.action_mask, env.owner
+    greedy = greedy_actions(q, mask, owner)  # [P]
+    best = torch.where(mask, q, -torch.inf).amax(dim=-1, keepdim=True)  # [P, 1]
+    near = mask & (q >= best - tolerance * best.abs())
+    near[:, env.num_game_actions:] = False
+    pure = (owner != CONTROLLER) | (greedy >= env.num_game_actions) | ~near.any(dim=-1)
+    distribution = near.double() / near.sum(dim=-1, keepdim=True).clamp(min=1)
+    one_hot = torch.nn.functional.one_hot(greedy, q.shape[-1]).double()
+    return torch.where(pure[:, None], one_hot, distribution).cpu().numpy()
+
+
 def linear_schedule(start: float, end: float, fraction: float) -> float:
     """``start`` at fraction 0, ``end`` from fraction 1 on, linear between."""
     return start + (end - start) * min(max(fraction, 0.0), 1.0)

@@ -34,6 +34,7 @@ from deepcsrl.learn.rollout import (
     greedy_strategy,
     linear_schedule,
     state_values,
+    tolerance_strategy,
 )
 
 
@@ -93,8 +94,12 @@ class TabularLearner:
         """Q-values ``[len(states), A*]`` (float64)."""
         return self.q[states]
 
-    def strategy(self, env: BatchedProductEnv) -> np.ndarray:
-        """The greedy strategy of both players: ``int64 [P]``."""
+    def strategy(self, env: BatchedProductEnv, tolerance: float = 0.0) -> np.ndarray:
+        """The greedy strategy of both players, ``int64 [P]``; with ``tolerance`` > 0 the
+        controller's tolerance-mixed strategy ``float64 [P, A*]`` (see
+        :func:`~deepcsrl.learn.rollout.tolerance_strategy`)."""
+        if tolerance > 0:
+            return tolerance_strategy(self.q_values, env, tolerance)
         return greedy_strategy(self.q_values, env)
 
     def state_dict(self) -> dict:

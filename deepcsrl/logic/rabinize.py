@@ -16,6 +16,8 @@ from __future__ import annotations
 
 from collections import deque
 
+import math
+
 import numpy as np
 
 from deepcsrl.errors import AutomatonError
@@ -80,7 +82,7 @@ def rabinize(
             f"{shown} need several Inf sets at once"
         )
     counter_sizes = [len(inf_sets[i]) for i in generalized]
-    predicted = num_states * int(np.prod(counter_sizes, dtype=np.int64))
+    predicted = num_states * math.prod(counter_sizes)  # exact: int64 would wrap around
     if predicted > max_states:
         raise AutomatonError(
             f"the Rabin automaton would have up to {predicted} states (limit max_states="
