@@ -89,3 +89,20 @@ def test_starts_and_bad_actions(product):
     fixed.state = torch.full((10,), dummy)
     with pytest.raises(ValueError, match=f"action 1 is not available in product state {dummy}"):
         fixed.step(torch.ones(10, dtype=torch.int64))
+
+
+def test_round_off_mass_never_falls_on_a_padding_slot():
+    """Probabilities summing to 1 - 1e-10 over fewer successors than the padding: a draw just
+    below 1 must still land on a real successor."""
+    from deepcsrl.games import game_from_transitions
+
+    transitions = {(0, 0): {1: 0.5, 2: 0.5 - 1e-10}, (0, 1): {1: 0.2, 2: 0.3, 3: 0.5},
+                   (1, 0): {1: 1.0}, (2, 0): {2: 1.0}, (3, 0): {3: 1.0}}
+    game = game_from_transitions(("p",), [0, 0, 0, 0], transitions, [[], ["p"], [], []])
+    product = build_product(game, translate("GF p"))
+    env = BatchedProductEnv(product, 1, seed=0)
+    u = torch.tensor([[1.0 - 1e-12]], dtype=torch.float64)
+    for p in range(product.num_states):
+        for a in np.flatnonzero(product.action_mask[p]):
+            column = int((env._cumulative[p, a] <= u).sum())
+            assert product.probabilities[p, a, column] > 0, (p, a, column)

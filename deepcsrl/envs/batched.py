@@ -62,8 +62,14 @@ class BatchedProductEnv:
         tensor = lambda a, dtype: torch.tensor(np.asarray(a), dtype=dtype, device=self.device)  # noqa: E731
         # successor tables: sample j with cumulative[p, a, j-1] <= u < cumulative[p, a, j]
         self._successors = tensor(product.successors, torch.int64)  # [P, A*, K]
+        # closed at 1 from the last real successor on, so that no round-off mass of a
+        # distribution summing to 1 ± ε ever falls on a padding slot
         cumulative = np.cumsum(product.probabilities, axis=2)
-        cumulative[..., -1] = np.where(product.action_mask, 1.0, 0.0)  # no round-off gap at 1
+        K = cumulative.shape[2]
+        last = K - 1 - np.argmax((product.probabilities > 0)[..., ::-1], axis=2)  # [P, A*]
+        closed = np.arange(K)[None, None, :] >= last[..., None]
+        cumulative = np.where(closed, np.where(product.action_mask, 1.0, 0.0)[..., None],
+                              cumulative)
         self._cumulative = tensor(cumulative, torch.float64)
         # reward and discount of every (state, action), ε-switches included: the product's rule
         reward, discount = product.reward_discount(np.arange(product.num_states)[:, None],
