@@ -31,7 +31,10 @@ def test_n_step_transitions_run_on_through_greedy_steps_only():
     next_states = torch.tensor([[10, 20, 30], [11, 21, 31], [12, 22, 32]])
     greedy = torch.tensor([[True, True, True], [True, False, True], [True, True, True]])
     cut = torch.tensor([[False, False, True], [False, False, False], [False, False, False]])
-    returns, products, ends = n_step_transitions(rewards, discounts, next_states, greedy, cut)
+    states = torch.tensor([[9, 19, 29], [10, 20, 30], [11, 21, 31]])
+    returns, products, ends, loops = n_step_transitions(rewards, discounts, states, next_states,
+                                                        greedy, cut, consistent=True)
+    assert not loops.any()  # no state comes back
     # play 0 runs on to the end: 1 + .5 (2 + .25 · 4)
     assert returns[0, 0] == pytest.approx(1 + 0.5 * (2 + 0.25 * 4))
     assert products[0, 0] == pytest.approx(0.5 * 0.25 * 0.1) and ends[0, 0] == 12
@@ -43,6 +46,38 @@ def test_n_step_transitions_run_on_through_greedy_steps_only():
     assert returns[1, 2] == pytest.approx(2 + 0.25 * 4) and ends[1, 2] == 32
     # the last step is always a one-step transition
     assert torch.equal(ends[2], next_states[2]) and torch.equal(returns[2], rewards[2])
+
+
+def test_consistent_transitions_stop_where_the_play_returns_and_bootstrap_its_action():
+    # one play, T = 4: states 5 -> 6 -> 5 -> 6 -> 7, all greedy; step 0's run returns to 5 after
+    # step 1, step 1's run returns to 6 after step 2; steps 2 and 3 run to the end
+    rewards = torch.tensor([[1.0], [2.0], [4.0], [8.0]], dtype=torch.float64)
+    discounts = torch.tensor([[0.5], [0.5], [0.5], [0.5]], dtype=torch.float64)
+    states = torch.tensor([[5], [6], [5], [6]])
+    next_states = torch.tensor([[6], [5], [6], [7]])
+    greedy = torch.ones(4, 1, dtype=torch.bool)
+    cut = torch.zeros(4, 1, dtype=torch.bool)
+    returns, products, ends, loops = n_step_transitions(rewards, discounts, states, next_states,
+                                                        greedy, cut, consistent=True)
+    assert loops[:, 0].tolist() == [True, True, False, False]
+    assert ends[:, 0].tolist() == [5, 6, 7, 7]
+    assert returns[0, 0] == pytest.approx(1 + 0.5 * 2) and products[0, 0] == pytest.approx(0.25)
+    assert returns[1, 0] == pytest.approx(2 + 0.5 * 4) and products[1, 0] == pytest.approx(0.25)
+    assert returns[2, 0] == pytest.approx(4 + 0.5 * 8) and products[2, 0] == pytest.approx(0.25)
+    # without consistency every run goes on to the rollout's end
+    _, _, plain_ends, plain_loops = n_step_transitions(rewards, discounts, states, next_states,
+                                                       greedy, cut)
+    assert not plain_loops.any() and plain_ends[:, 0].tolist() == [7, 7, 7, 7]
+
+
+def test_a_loop_bootstraps_from_the_action_it_took():
+    table = torch.tensor([[5.0, 9.0], [0.0, 0.0]])
+    batch = Batch(state=torch.tensor([0, 0]), action=torch.tensor([0, 0]),
+                  reward=torch.tensor([1.0, 1.0]), discount=torch.tensor([0.5, 0.5]),
+                  next_state=torch.tensor([0, 0]), next_owner=torch.tensor([0, 0]),
+                  next_mask=torch.ones(2, 2, dtype=torch.bool), loop=torch.tensor([True, False]))
+    y = minimax_targets(batch, Fixed(table), Fixed(table), double_q=True)
+    assert y.tolist() == [1 + 0.5 * 5.0, 1 + 0.5 * 9.0]  # Q(s, a) vs V(s)
 
 
 class Fixed(nn.Module):
@@ -59,7 +94,8 @@ class Fixed(nn.Module):
 def test_targets_max_at_controller_min_at_environment_with_double_q():
     online = Fixed([[0.0, 0.0, 0.0], [1.0, 3.0, 2.0], [1.0, 3.0, 2.0]])
     target = Fixed([[0.0, 0.0, 0.0], [10.0, 20.0, 30.0], [10.0, 20.0, 30.0]])
-    batch = Batch(state=torch.tensor([0, 0, 0]), action=torch.tensor([0, 0, 0]),
+    batch = Batch(loop=torch.zeros(3, dtype=torch.bool),
+                  state=torch.tensor([0, 0, 0]), action=torch.tensor([0, 0, 0]),
                   reward=torch.tensor([1.0, 1.0, 1.0]), discount=torch.tensor([0.5, 0.5, 0.25]),
                   next_state=torch.tensor([1, 2, 1]),
                   next_owner=torch.tensor([CONTROLLER, ENVIRONMENT, CONTROLLER]),
@@ -130,7 +166,8 @@ def test_learns_a_tiny_game_to_its_exact_optimum(n_step, relabel, action_gap):
 
 def test_advantage_learning_target_subtracts_the_gap_to_the_best_action():
     table = Fixed([[1.0, 3.0, 2.0], [1.0, 3.0, 2.0]])  # state 0 controller, state 1 environment
-    batch = Batch(state=torch.tensor([0, 1]), action=torch.tensor([2, 2]),
+    batch = Batch(loop=torch.zeros(2, dtype=torch.bool),
+                  state=torch.tensor([0, 1]), action=torch.tensor([2, 2]),
                   reward=torch.tensor([0.0, 0.0]), discount=torch.tensor([0.0, 0.0]),
                   next_state=torch.tensor([0, 0]), next_owner=torch.tensor([0, 0]),
                   next_mask=torch.ones(2, 3, dtype=torch.bool))

@@ -10,7 +10,8 @@ def transitions(first, n, num_actions=3):
     ids = torch.arange(first, first + n)
     return dict(state=ids, action=ids % num_actions, reward=ids.float() / 10,
                 discount=torch.full((n,), 0.9), next_state=ids + 1, next_owner=ids % 2,
-                next_mask=torch.ones(n, num_actions, dtype=torch.bool))
+                next_mask=torch.ones(n, num_actions, dtype=torch.bool),
+                loop=torch.arange(first, first + n) % 3 == 0)
 
 
 def test_keeps_the_newest_transitions_in_a_ring():

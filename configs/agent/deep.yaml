@@ -19,7 +19,8 @@ learning_rate_end: 0.0001 # ... falling linearly to this over total_steps (the f
 target_tau: 0.05         # Polyak weight per target update; 1.0 = hard copy
 target_update_every: 1   # gradient steps between target updates
 double_q: true           # online network picks the next action, target network values it
-action_gap: 0.9          # advantage learning β: widens action gaps by 1/(1-β), keeps the best action
+action_gap: 0.0          # advantage learning β: widens action gaps by 1/(1-β), keeps the best action
+clamp_targets: true      # clip the bootstrapped value into the value range [0, 1] (unscaled)
 loss: mse                # mse regresses the mean of stochastic targets; huber is biased towards
                          # their median once errors exceed huber_delta (measured: 0.86 for 0.57)
 huber_delta: 1.0         # in scaled units (a B visit's reward is 1 at the default scale)

@@ -47,6 +47,7 @@ from deepcsrl.learn.rollout import (
     greedy_strategy,
     linear_schedule,
     state_values,
+    tolerance_strategy,
 )
 
 LOSSES = ("huber", "mse")
@@ -83,7 +84,7 @@ class DeepConfig:
     target_update_every: int = 1
     """Gradient steps between target updates."""
     double_q: bool = True
-    action_gap: float = 0.9
+    action_gap: float = 0.0
     """β of advantage learning: the target subtracts ``β · (V(s) − Q(s, a))`` (target network),
     widening every gap to the best action by ``1/(1−β)`` (see :class:`TabularConfig`)."""
     loss: str = "mse"
@@ -96,6 +97,16 @@ class DeepConfig:
     """Fraction of ``total_steps`` over which ε falls linearly, then stays at ``epsilon_end``."""
     reward_scale: float | None = None
     """Global factor on rewards (null: 1 / the largest reward, i.e. 1/(1-γ_B))."""
+    consistent: bool = True
+    """Self-loop-consistent n-step targets (see :func:`n_step_transitions`): a greedy run that
+    returns to its start state bootstraps from the action it took there, so that a stall the
+    other player can hold is worth ~0 instead of ~V (on robust: relative gaps of 2·10⁻⁴ become
+    0.98, checked against the exact game)."""
+    clamp_targets: bool = True
+    """Clip the bootstrapped value ``Q_target(s', a*)`` into the known value range
+    ``[0, max_s R(s) / (1 − Γ(s))]`` (``[0, 1]`` unscaled: a B visit earns ``1−γ_B`` and discounts
+    by ``γ_B``). Every value lies there, so the fixed point is unchanged; it stops values from
+    drifting out of the range (measured: below 0 at the start state)."""
 
     def __post_init__(self) -> None:
         if self.loss not in LOSSES:
@@ -127,8 +138,12 @@ class DeepLearner:
         self.generator = torch.Generator(device=env.device)  # minibatch sampling
         self.generator.manual_seed(seed + 1)
         states = torch.arange(env.num_states, device=env.device)  # game action 0: the state's
-        max_reward = float(env.reward_discount(states, torch.zeros_like(states))[0].max())  # reward
+        rewards, discounts = env.reward_discount(states, torch.zeros_like(states))  # game action 0
+        max_reward = float(rewards.max())
         self.reward_scale = config.reward_scale or (1.0 / max_reward if max_reward > 0 else 1.0)
+        # no value exceeds max_s R(s) / (1 − Γ(s)) (every reward is at most that times 1 − Γ):
+        # 1 unscaled with the paper's rewards; scaled like the rewards
+        self.value_bound = float((rewards / (1.0 - discounts)).max()) * self.reward_scale
         self.env_steps = 0
         self.gradient_steps = 0
 
@@ -138,8 +153,12 @@ class DeepLearner:
         parts = [self.network(states[i:i + chunk]).double() for i in range(0, len(states), chunk)]
         return torch.cat(parts) / self.reward_scale
 
-    def strategy(self, env: BatchedProductEnv) -> np.ndarray:
-        """The greedy strategy of both players: ``int64 [P]``."""
+    def strategy(self, env: BatchedProductEnv, tolerance: float = 0.0) -> np.ndarray:
+        """The greedy strategy of both players, ``int64 [P]``; with ``tolerance`` > 0 the
+        controller's tolerance-mixed strategy ``float64 [P, A*]`` (see
+        :func:`~deepcsrl.learn.rollout.tolerance_strategy`)."""
+        if tolerance > 0:
+            return tolerance_strategy(self.q_values, env, tolerance)
         return greedy_strategy(self.q_values, env)
 
     def state_dict(self) -> dict:
@@ -157,35 +176,65 @@ class DeepLearner:
         self.env_steps, self.gradient_steps = int(saved["env_steps"]), int(saved["gradient_steps"])
 
 
-def n_step_transitions(rewards, discounts, next_states, greedy_taken, cut):
+def n_step_transitions(rewards, discounts, states, next_states, greedy_taken, cut,
+                       consistent: bool = False):
     """Transitions that run on through greedy steps. All inputs ``[T, N]``; returns the return,
-    the product of discounts and the state bootstrapped from, each ``[T, N]``: from step t the
-    transition takes steps t..u, where u is the last step before a non-greedy action or after a
-    truncation (or the rollout's end)."""
-    T = rewards.shape[0]
-    returns, products, ends = (torch.empty_like(x) for x in (rewards, discounts, next_states))
-    returns[-1], products[-1], ends[-1] = rewards[-1], discounts[-1], next_states[-1]
-    for t in reversed(range(T - 1)):
-        run_on = greedy_taken[t + 1] & ~cut[t]
-        returns[t] = rewards[t] + torch.where(run_on, discounts[t] * returns[t + 1], 0.0)
-        products[t] = discounts[t] * torch.where(run_on, products[t + 1], 1.0)
-        ends[t] = torch.where(run_on, ends[t + 1], next_states[t])
-    return returns, products, ends
+    the product of discounts, the state bootstrapped from and whether the transition closed a
+    loop, each ``[T, N]``. From step t the transition takes steps t..u, where u is the last step
+    before a non-greedy action or after a truncation (or the rollout's end) — or, with
+    ``consistent``, the first step whose successor is ``states[t]`` again: such a transition
+    bootstraps from ``Q(states[t], action[t])`` (the memoryless player repeats its action there,
+    Bellemare et al.'s consistent Bellman operator), so a loop the other player can hold forever
+    is worth what it earns, not ``V`` discounted once.
+
+    Vectorized over all pairs (t, u), ``[T, T, N]``: no Python loop over steps.
+    """
+    T, N = rewards.shape
+    steps = torch.arange(T, device=rewards.device)
+    # run_on[u]: a transition that reached step u-1 goes on into step u
+    run_on = torch.ones_like(greedy_taken)
+    run_on[1:] = greedy_taken[1:] & ~cut[:-1]
+    stops = torch.cumsum((~run_on).long(), dim=0)  # [T, N]
+    later = steps[None, :, None] >= steps[:, None, None]  # [T(t), T(u), 1]: u >= t
+    alive = later & (stops[None, :, :] == stops[:, None, :])  # steps t+1..u all ran on
+    last = torch.where(alive, steps[None, :, None], -1).amax(dim=1)  # [T, N]
+    end = last
+    loops = torch.zeros_like(greedy_taken)
+    if consistent:
+        back = alive & (next_states[None, :, :] == states[:, None, :])  # step u returns to s_t
+        first = torch.where(back, steps[None, :, None], T).amin(dim=1)  # [T, N]
+        loops = first < T
+        end = torch.where(loops, first, last)
+    # prefix products and sums: D[v] = Π_{w<v} d_w, S[v] = Σ_{w<v} r_w D[w]
+    ones = torch.ones(1, N, dtype=discounts.dtype, device=discounts.device)
+    D = torch.cat([ones, torch.cumprod(discounts, dim=0)])  # [T+1, N]
+    S = torch.cat([torch.zeros_like(ones), torch.cumsum(rewards * D[:-1], dim=0)])
+    after = end + 1
+    returns = (S.gather(0, after) - S[:-1]) / D[:-1]
+    products = D.gather(0, after) / D[:-1]
+    ends = next_states.gather(0, end)
+    return returns, products, ends, loops
 
 
 @torch.no_grad()
 def minimax_targets(batch: Batch, online: nn.Module, target: nn.Module, double_q: bool,
                     action_gap: float = 0.0, mask: torch.Tensor | None = None,
-                    owner: torch.Tensor | None = None) -> torch.Tensor:
+                    owner: torch.Tensor | None = None,
+                    value_bound: float | None = None) -> torch.Tensor:
     """``R + Γ · Q_target(s', a*)`` with a* the argmax (controller) or argmin (environment) of
     the online network (double Q) or of the target network, among available actions. ``[B]``.
 
     With ``action_gap`` β > 0 (advantage learning) ``β · (V_target(s) − Q_target(s, a))`` is
-    subtracted; ``mask [P, A*]`` and ``owner [P]`` of all states are needed for ``V(s)``.
+    subtracted; ``mask [P, A*]`` and ``owner [P]`` of all states are needed for ``V(s)``. With
+    ``value_bound`` the bootstrapped value is clipped into ``[0, value_bound]``.
     """
     chooser = online if double_q else target
     best = greedy_actions(chooser(batch.next_state), batch.next_mask, batch.next_owner)  # [B]
+    # a transition that closed a loop bootstraps from the action it took (consistent operator)
+    best = torch.where(batch.loop, batch.action, best)
     next_value = target(batch.next_state).gather(1, best[:, None])[:, 0]
+    if value_bound is not None:
+        next_value = next_value.clamp(0.0, value_bound)
     y = batch.reward + batch.discount * next_value
     if action_gap > 0:
         q = target(batch.state)  # [B, A*]
@@ -226,17 +275,20 @@ def train_deep(
         # --- act: T steps of ε-greedy play for whichever player owns each play's state
         played = epsilon_greedy_rollout(env, network, epsilon, T, torch.float32)
         state, action, successor = played.state, played.action, played.next_state  # [T, N]
-        returns, products, ends = n_step_transitions(played.reward, played.discount, successor,
-                                                     played.greedy, played.truncated)
+        returns, products, ends, loops = n_step_transitions(
+            played.reward, played.discount, state, successor, played.greedy, played.truncated,
+            config.consistent)
         new = {"state": state.view(-1), "action": action.view(-1), "reward": returns.view(-1),
-               "discount": products.view(-1), "next_state": ends.view(-1)}
+               "discount": products.view(-1), "next_state": ends.view(-1),
+               "loop": loops.view(-1)}
         if relabeler is not None:  # one-step siblings of every game step (column 0 is original)
             relabeled = relabeler.expand(state.view(-1), action.view(-1), successor.view(-1))
             keep = relabeled.valid[:, 1:]
             s, a = relabeled.state[:, 1:][keep], relabeled.action[:, 1:][keep]
             r, d = env.reward_discount(s, a)
             sibling = {"state": s, "action": a, "reward": r, "discount": d,
-                       "next_state": relabeled.next_state[:, 1:][keep]}
+                       "next_state": relabeled.next_state[:, 1:][keep],
+                       "loop": torch.zeros_like(s, dtype=torch.bool)}
             new = {name: torch.cat([new[name], sibling[name]]) for name in new}
         new["reward"] = new["reward"] * scale
         buffer.add(**new, next_owner=env.owner[new["next_state"]],
@@ -248,7 +300,9 @@ def train_deep(
             for _ in range(config.gradient_steps):
                 batch = buffer.sample(config.batch_size, learner.generator)
                 y = minimax_targets(batch, network, target, config.double_q,
-                                    config.action_gap, env.action_mask, env.owner)
+                                    config.action_gap, env.action_mask, env.owner,
+                                    value_bound=learner.value_bound if config.clamp_targets
+                                    else None)
                 q = network(batch.state).gather(1, batch.action[:, None])[:, 0]
                 loss = loss_fn(q, y)
                 learner.optimizer.zero_grad(set_to_none=True)

@@ -24,12 +24,14 @@ class Batch:
     next_state: torch.Tensor  # int64
     next_owner: torch.Tensor  # int64: 0 controller (max), 1 environment (min)
     next_mask: torch.Tensor  # bool [B, A*]: actions available in next_state
+    loop: torch.Tensor  # bool: next_state is state again; bootstrap Q(state, action) (consistent)
 
 
 class ReplayBuffer:
     """Holds the latest ``capacity`` transitions on ``device``; sampling is uniform."""
 
-    FIELDS = ("state", "action", "reward", "discount", "next_state", "next_owner", "next_mask")
+    FIELDS = ("state", "action", "reward", "discount", "next_state", "next_owner", "next_mask",
+              "loop")
 
     def __init__(self, capacity: int, num_actions: int, device: torch.device) -> None:
         if capacity < 1:
@@ -45,6 +47,7 @@ class ReplayBuffer:
             "next_state": torch.zeros(capacity, **long),
             "next_owner": torch.zeros(capacity, **long),
             "next_mask": torch.zeros(capacity, num_actions, dtype=torch.bool, device=device),
+            "loop": torch.zeros(capacity, dtype=torch.bool, device=device),
         }
         self.position = 0  # where the next transition goes
         self.size = 0
