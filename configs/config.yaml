@@ -38,6 +38,7 @@ train:
   log_every: 100              # iterations (of num_envs steps) between TensorBoard scalars
   checkpoint_every_s: 180     # seconds between checkpoints (also written at the end)
   resume: false               # continue from the run dir's checkpoint.pt
+  overwrite: false            # start afresh in a run dir that already holds a run's results
   stop_after_steps: null      # stop early (as if interrupted) after this many env steps
   figure_every_eval: true     # add the strategy figure to TensorBoard at every evaluation
   tolerance: 0.0              # 0: the run's strategy is the greedy one; > 0: the controller mixes
@@ -46,6 +47,6 @@ train:
 
 hydra:
   run:
-    dir: outputs/${hydra:job.name}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: outputs/${hydra:job.name}/${now:%Y-%m-%d_%H-%M-%S.%f}  # unique: microseconds
   job:
     chdir: false

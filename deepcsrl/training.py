@@ -53,7 +53,7 @@ from deepcsrl.product import build_product
 
 log = logging.getLogger(__name__)
 
-CHECKPOINT_VERSION = 2
+CHECKPOINT_VERSION = 3
 
 # agent name -> (its config dataclass, its training function)
 AGENTS = {"tabular": (TabularConfig, train_tabular), "deep": (DeepConfig, train_deep)}
@@ -105,22 +105,127 @@ def _save_checkpoint(path: Path, learner, env: BatchedProductEnv, extra: dict) -
     write_atomic(path, lambda temporary: torch.save(state, temporary))
 
 
-@contextlib.contextmanager
-def _sigterm_as_interrupt():
-    """Turn SIGTERM into KeyboardInterrupt while training (main thread only), so that a killed
-    run still leaves its checkpoint and results."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
+class StopRequest:
+    """Ctrl-C (SIGINT) and SIGTERM set a flag instead of raising in the middle of an update; the
+    loop stops at its next callback boundary, so the checkpoint it then writes continues bit for
+    bit. ``signal`` is the number of the first signal received (None if none)."""
 
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt
+    def __init__(self) -> None:
+        self.signal: int | None = None
 
-    previous = signal.signal(signal.SIGTERM, interrupt)
+    def __bool__(self) -> bool:
+        return self.signal is not None
+
+    @contextlib.contextmanager
+    def installed(self):
+        """Catch the signals while the block runs (main thread only; elsewhere nothing)."""
+        if threading.current_thread() is not threading.main_thread():
+            yield self
+            return
+
+        def request(signum, frame):
+            if self.signal is not None:  # a second Ctrl-C: stop now
+                raise KeyboardInterrupt
+            self.signal = signum
+            log.warning("signal %d: stopping at the next iteration boundary (again to abort)",
+                        signum)
+
+        previous = {sig: signal.signal(sig, request) for sig in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            yield self
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+
+
+def _finite_or_none(value):
+    """JSON has no nan/inf: non-finite numbers (a diverged run's values) become null."""
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite_or_none(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite_or_none(v) for v in value]
+    return value
+
+
+RUN_IDENTITY_AGENT_KEYS = ("name", "num_envs", "hidden", "layers", "encoding", "buffer_size")
+"""Agent options that define a run's learner: a checkpoint cannot continue under others."""
+
+
+def run_identity(cfg: DictConfig) -> dict:
+    """What defines a run (game, formula, discounts, automaton/product limits, agent and its
+    shape-defining options), flattened to ``{"game.map": ..., "agent.hidden": ...}``."""
+    identity = {}
+    for section in ("game", "spec", "discounts"):
+        for key, value in OmegaConf.to_container(cfg[section], resolve=True).items():
+            identity[f"{section}.{key}"] = value
+    for key in RUN_IDENTITY_AGENT_KEYS:
+        if key in cfg.agent:
+            identity[f"agent.{key}"] = cfg.agent[key]
+    return identity
+
+
+def load_checkpoint(path: Path, cfg: DictConfig) -> dict:
+    """Read a checkpoint on the CPU (generator states must stay there), refusing one that is
+    unreadable or that another run wrote, with one line naming the file or the first key that
+    differs."""
     try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+        saved = torch.load(path, weights_only=False, map_location="cpu")
+    except Exception as error:  # truncated, empty, not a checkpoint at all
+        raise ConfigError(f"{path} is not a readable checkpoint ({type(error).__name__}: "
+                          f"{error}); {path.parent / 'best_checkpoint.pt'} may still be good"
+                          ) from None
+    if not isinstance(saved, dict) or saved.get("version") != CHECKPOINT_VERSION:
+        version = saved.get("version") if isinstance(saved, dict) else None
+        raise ConfigError(f"{path} has checkpoint version {version}; this deepcsrl writes "
+                          f"version {CHECKPOINT_VERSION}")
+    ours, theirs = run_identity(cfg), saved.get("identity", {})
+    for key in sorted(set(ours) | set(theirs), key=lambda k: (k != "agent.name", k)):
+        if ours.get(key) != theirs.get(key):
+            raise ConfigError(f"{path} belongs to another run: {key}={theirs.get(key)!r} there, "
+                              f"{ours.get(key)!r} here (resume with the run's own settings)")
+    return saved
+
+
+def _hydra_files(out_dir: Path) -> dict[str, str]:
+    """The run dir's ``.hydra/*.yaml`` (what Hydra wrote at the run's start), by name."""
+    folder = out_dir / ".hydra"
+    return {f.name: f.read_text() for f in sorted(folder.glob("*.yaml"))} if folder.is_dir() else {}
+
+
+def _restore_hydra_files(out_dir: Path, saved: dict | None) -> None:
+    """Put back the ``.hydra`` files of the run a refused start would have mislabeled."""
+    for name, text in (saved or {}).get("hydra_files", {}).items():
+        write_atomic(out_dir / ".hydra" / name, lambda temporary, t=text: Path(temporary)
+                     .write_text(t))
+
+
+def _check_run_dir(cfg: DictConfig, out_dir: Path) -> dict | None:
+    """The checkpoint to resume from (``train.resume=true``), or None for a fresh run; refuses a
+    fresh run in a dir that holds another run's results (unless ``train.overwrite=true``) and a
+    resume that would continue another run, restoring the dir's own ``.hydra`` files."""
+    checkpoint = out_dir / "checkpoint.pt"
+    if cfg.train.resume:
+        if not checkpoint.exists():
+            raise ConfigError(f"train.resume=true but there is no {checkpoint}")
+        try:
+            return load_checkpoint(checkpoint, cfg)
+        except ConfigError:
+            with contextlib.suppress(Exception):
+                _restore_hydra_files(out_dir, torch.load(checkpoint, weights_only=False,
+                                                         map_location="cpu"))
+            raise
+    held = [name for name in ("train_result.json", "checkpoint.pt")
+            if (out_dir / name).exists()]
+    if held and not cfg.train.overwrite:
+        with contextlib.suppress(Exception):
+            _restore_hydra_files(out_dir, torch.load(checkpoint, weights_only=False,
+                                                     map_location="cpu"))
+        raise ConfigError(f"{out_dir} already holds a run ({held[0]}): continue it with "
+                          f"train.resume=true, replace it with train.overwrite=true, or choose "
+                          f"another hydra.run.dir")
+    return None
 
 
 def train(cfg: DictConfig, out_dir: str | Path) -> dict:
@@ -140,8 +245,7 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
     config = _agent_config(cfg.agent)
     train_agent = AGENTS[cfg.agent.name][1]
     checkpoint_path, best_path = out_dir / "checkpoint.pt", out_dir / "best_checkpoint.pt"
-    if cfg.train.resume and not checkpoint_path.exists():
-        raise ConfigError(f"train.resume=true but there is no {checkpoint_path}")
+    saved = _check_run_dir(cfg, out_dir)  # before any solving: refuse the wrong run dir at once
     setup = build_setup(cfg)
     product = build_product(setup.game, setup.automaton, setup.discounts,
                             max_states=setup.max_product_states)
@@ -158,16 +262,14 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
     best = {"certified_probability": -1.0, "env_steps": 0}
     next_eval = int(cfg.train.eval_every)
     history: list[dict] = []
-    if cfg.train.resume:
-        saved = torch.load(checkpoint_path, weights_only=False, map_location=device)
-        if saved.get("version") != CHECKPOINT_VERSION or saved.get("agent") != cfg.agent.name:
-            raise ConfigError(f"{checkpoint_path} was written by agent={saved.get('agent')!r} "
-                              f"(checkpoint version {saved.get('version')}); this run is "
-                              f"agent={cfg.agent.name!r} (version {CHECKPOINT_VERSION})")
+    learning_seconds = 0.0  # over every process of the run
+    hydra_files = _hydra_files(out_dir)
+    if saved is not None:
         learner.load_state_dict(saved["learner"])
         env.state, env.elapsed = saved["env_state"].to(device), saved["env_elapsed"].to(device)
         env.generator.set_state(saved["generator"])
         best, next_eval, history = saved["best"], saved["next_eval"], saved["history"]
+        learning_seconds, hydra_files = saved["learning_seconds"], saved["hydra_files"]
         log.info("resumed from %s at %d env steps", checkpoint_path, learner.env_steps)
 
     writer = SummaryWriter(str(out_dir / "tensorboard"))
@@ -200,11 +302,12 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
                 "worst_gap": diagnosis.worst_gap, "mixed": mixed}
 
     def checkpoint_extra() -> dict:
-        return {"agent": cfg.agent.name, "best": best, "next_eval": next_eval,
-                "history": history}
+        return {"agent": cfg.agent.name, "identity": run_identity(cfg), "best": best,
+                "next_eval": next_eval, "history": history, "hydra_files": hydra_files,
+                "learning_seconds": learning_seconds + time.perf_counter() - learning_started}
 
     def on_iteration(current, stats: dict) -> bool:
-        nonlocal next_eval, best
+        nonlocal next_eval, best, diverged
         now = time.perf_counter()
         sps = (current.env_steps - last["steps"]) / max(now - last["time"], 1e-9)
         last.update(time=now, steps=current.env_steps)
@@ -216,6 +319,12 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
                 writer.add_scalar(f"charts/{name}", stats[name], step)
         writer.add_scalar("charts/SPS", sps, step)
         writer.add_scalar("charts/q_start", q_value := q_start(current), step)
+        learning = stats.get("gradient_steps", 1) > 0  # deep's loss is nan until it learns
+        if (learning and not np.isfinite(stats["td_loss"])) or not np.isfinite(q_value):
+            diverged = (f"the values diverged by {step:,} env steps (td_loss={stats['td_loss']}, "
+                        f"Q at the start={q_value}): the step size (alpha or learning_rate) is "
+                        f"likely too large; {checkpoint_path} keeps the last good state")
+            return False
         if step >= next_eval:
             result = evaluate(current)
             latest["certified"] = result["start"]
@@ -237,37 +346,55 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
                 _save_checkpoint(best_path, current, env, checkpoint_extra())
             writer.add_scalar("eval/best_certified_probability", best["certified_probability"],
                               step)
-            next_eval += int(cfg.train.eval_every)
+            while next_eval <= step:  # one evaluation per callback, never falling behind
+                next_eval += int(cfg.train.eval_every)
         print(f"\r{step:>14,d} steps  {sps:>12,.0f} SPS  ε={stats['epsilon']:.3f}  "
               f"q_start={q_value:.4f}  certified={latest['certified']:.4f}", end="",
               file=sys.stderr, flush=True)
         if now - last["checkpoint"] >= float(cfg.train.checkpoint_every_s):
             _save_checkpoint(checkpoint_path, current, env, checkpoint_extra())
             last["checkpoint"] = now
-        return stop_after is None or step < int(stop_after)
+        return not stop and (stop_after is None or step < int(stop_after))
 
-    interrupted = False
-    with _sigterm_as_interrupt():
-        try:
-            train_agent(env, config, learner, on_iteration, log_every=int(cfg.train.log_every))
-        except KeyboardInterrupt:  # Ctrl-C or kill: keep what was learned, write the results
-            interrupted = True
+    diverged: str | None = None
+    stop = StopRequest()
+    startup_seconds = time.perf_counter() - started
+    learning_started = time.perf_counter()
+    with stop.installed():
+        train_agent(env, config, learner, on_iteration, log_every=int(cfg.train.log_every))
     print(file=sys.stderr)
+    interrupted = bool(stop)
     if interrupted:
-        log.warning("interrupted at %d env steps: saving the checkpoint, certifying the greedy "
+        log.warning("interrupted at %d env steps: saving the checkpoint, certifying the "
                     "strategy and writing the results", learner.env_steps)
-    _save_checkpoint(checkpoint_path, learner, env, checkpoint_extra())
+    if diverged is None:  # a diverged learner must not overwrite the last good checkpoint
+        _save_checkpoint(checkpoint_path, learner, env, checkpoint_extra())
+    else:
+        log.error(diverged)
+    seconds = learning_seconds + time.perf_counter() - learning_started
     final = evaluate(learner)
-    seconds = time.perf_counter() - started
+    if not history or history[-1]["env_steps"] != learner.env_steps:  # the final strategy counts
+        history.append({"env_steps": learner.env_steps,
+                        "certified_probability": final["start"],
+                        "certified_grid_mean": final["grid_mean"],
+                        "wrong_states": final["wrong_states"], "worst_gap": final["worst_gap"],
+                        "mixed_certified_probability": final["mixed"]})
+        if final["start"] > best["certified_probability"] and diverged is None:
+            best = {"certified_probability": final["start"], "env_steps": learner.env_steps,
+                    "certified_grid_mean": final["grid_mean"]}
+            _save_checkpoint(best_path, learner, env, checkpoint_extra())
     result = {
         "agent": cfg.agent.name,
         "configured_discounts_optimal": configured_discounts_check(
             setup.grid, bounds, float(cfg.solve.tolerance)),
         "env_steps": learner.env_steps,
         "seconds": seconds,
-        "sps": learner.env_steps / seconds,
+        "sps": learner.env_steps / max(seconds, 1e-9),
+        "startup_seconds": startup_seconds,
         "finished": learner.env_steps >= config.total_steps,
         "interrupted": interrupted,
+        "signal": stop.signal,
+        "diverged": diverged,
         "discounts": dict(zip(("gamma_c", "gamma_b", "gamma"), setup.discounts.as_tuple())),
         "start": {
             "certified_probability": final["start"],
@@ -284,7 +411,7 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
         "history": history,
         "config": OmegaConf.to_container(cfg, resolve=True),
     }
-    write_json(out_dir / "train_result.json", result)
+    write_json(out_dir / "train_result.json", _finite_or_none(result))
     figure = out_dir / "strategy.png"
     optimum = result["start"]["optimum_lower"]
     shown = final["strategy"]  # a mixed strategy is drawn by its most likely action

@@ -5,6 +5,7 @@ directory (hydra.run.dir=DIR moves it; train.resume=true continues the run found
 """
 
 import json
+import sys
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
@@ -19,8 +20,13 @@ def main(cfg: DictConfig) -> None:
     out_dir = HydraConfig.get().runtime.output_dir
     result = run_or_exit("train.py", train, cfg, out_dir)
     summary = {k: result[k] for k in ("agent", "env_steps", "seconds", "sps", "start", "best")}
-    print(json.dumps(summary, indent=2))
+    print(json.dumps(summary, indent=2, default=str))
     print(f"wrote {out_dir}/train_result.json, strategy.png, tensorboard/")
+    if result["diverged"]:
+        print(f"train.py: {result['diverged']}", file=sys.stderr)
+        sys.exit(1)
+    if result["signal"] is not None:  # the shell's convention for a run a signal stopped
+        sys.exit(128 + int(result["signal"]))
 
 
 if __name__ == "__main__":

@@ -107,7 +107,7 @@ def test_an_interrupted_run_still_writes_its_checkpoint_and_results(tmp_path):
             time.sleep(0.2)
         process.send_signal(signal.SIGTERM)
         process.wait(timeout=120)
-    assert process.returncode == 0, log.read_text()[-2000:]
+    assert process.returncode == 128 + signal.SIGTERM, log.read_text()[-2000:]
     assert "interrupted at" in log.read_text()
     data = json.loads((run_dir / "train_result.json").read_text())
     assert data["interrupted"] and not data["finished"]
@@ -128,4 +128,4 @@ def test_bad_configs_fail_clearly(tmp_path):
     # a checkpoint of one agent is not resumed by another
     assert train(tmp_path / "run", *TINY).returncode == 0
     result = train(tmp_path / "run", *TINY_DEEP[1:], "+exp=robust", "train.resume=true")
-    assert result.returncode == 2 and "agent='tabular'" in result.stderr
+    assert result.returncode == 2 and "agent.name='tabular'" in result.stderr

@@ -1,0 +1,119 @@
+"""A run is never silently corrupted and never loses its results: resumes refuse another run's
+checkpoint, fresh runs refuse a dir holding a run, bad checkpoints are named, a diverged run
+still writes its results, an interrupted run stops at a clean boundary and resumes bit for bit,
+and the reported numbers (history, best, seconds) count what happened."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import torch
+from test_train_command import ROOT, TINY, train
+
+
+def test_resume_with_another_formula_is_refused_and_the_run_dir_keeps_describing_its_run(
+        tmp_path):
+    assert train(tmp_path, *TINY).returncode == 0
+    before = (tmp_path / ".hydra" / "config.yaml").read_text()
+    result = train(tmp_path, *TINY, "train.resume=true", 'spec.formula="GF b & GF c"')
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "spec.formula=" in result.stderr and "another run" in result.stderr
+    assert (tmp_path / ".hydra" / "config.yaml").read_text() == before
+    result = train(tmp_path, *TINY, "train.resume=true", "agent.num_envs=128")
+    assert result.returncode == 2 and "agent.num_envs=256 there, 128 here" in result.stderr
+
+
+def test_a_fresh_run_refuses_a_dir_that_holds_a_run_unless_told_to_overwrite(tmp_path):
+    assert train(tmp_path, *TINY).returncode == 0
+    result = train(tmp_path, *TINY)
+    assert result.returncode == 2 and "already holds a run" in result.stderr
+    assert "train.resume=true" in result.stderr and "train.overwrite=true" in result.stderr
+    assert train(tmp_path, *TINY, "train.overwrite=true").returncode == 0
+
+
+def test_runs_started_together_get_their_own_default_run_dirs(tmp_path):
+    command = [sys.executable, str(ROOT / "scripts" / "train.py"), *TINY,
+               "agent.total_steps=20000"]
+    processes = [subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL) for _ in range(2)]
+    assert [p.wait(timeout=300) for p in processes] == [0, 0]
+    results = list((tmp_path / "outputs").rglob("train_result.json"))
+    assert len(results) == 2 and results[0].parent != results[1].parent
+
+
+@pytest.mark.parametrize("content", [b"", b"not a checkpoint\n", "truncated"])
+def test_a_corrupt_checkpoint_is_named_before_any_solving(tmp_path, content):
+    assert train(tmp_path, *TINY).returncode == 0
+    checkpoint = tmp_path / "checkpoint.pt"
+    data = checkpoint.read_bytes()
+    checkpoint.write_bytes(data[: len(data) // 2] if content == "truncated" else content)
+    result = train(tmp_path, *TINY, "train.resume=true")
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "checkpoint.pt is not a readable checkpoint" in result.stderr
+    assert "best_checkpoint.pt may still be good" in result.stderr
+
+
+def test_a_diverged_run_stops_with_a_message_and_still_writes_its_results(tmp_path):
+    result = train(tmp_path, *TINY, "agent.alpha_start=5.0", "agent.alpha_end=5.0",
+                   "agent.total_steps=5000000")
+    assert result.returncode == 1, result.stderr[-2000:]
+    assert "diverged by" in result.stderr and "too large" in result.stderr
+    text = (tmp_path / "train_result.json").read_text()
+    assert "NaN" not in text and "Infinity" not in text  # strict JSON: non-finite -> null
+    data = json.loads(text)
+    assert data["diverged"] and data["env_steps"] < 5000000
+    assert not (tmp_path / "checkpoint.pt").exists()  # nothing diverged was saved as good
+
+
+def test_a_run_shorter_than_eval_every_still_has_a_best_and_a_history(tmp_path):
+    assert train(tmp_path, *TINY, "train.eval_every=10000000").returncode == 0
+    data = json.loads((tmp_path / "train_result.json").read_text())
+    assert len(data["history"]) == 1 and data["history"][0]["env_steps"] == data["env_steps"]
+    assert data["best"]["certified_probability"] == data["start"]["certified_probability"] >= 0
+    assert (tmp_path / "best_checkpoint.pt").exists()
+
+
+def test_evaluations_keep_their_cadence_when_eval_every_is_shorter_than_logging(tmp_path):
+    # a callback every 10 iterations of 256 steps (2,560 steps), an evaluation asked every 1,000
+    assert train(tmp_path, *TINY, "agent.total_steps=30000", "train.eval_every=1000").returncode == 0
+    steps = [h["env_steps"] for h in json.loads((tmp_path / "train_result.json").read_text())
+             ["history"]]
+    assert steps == sorted(set(steps)) and len(steps) >= 11  # every callback evaluates
+
+
+def test_interrupted_and_resumed_equals_uninterrupted_and_times_add_up(tmp_path):
+    long = [*TINY, "agent.total_steps=4000000", "train.log_every=2"]
+    run, reference = tmp_path / "run", tmp_path / "reference"
+    with (tmp_path / "log.txt").open("w") as output:
+        process = subprocess.Popen(
+            [sys.executable, str(ROOT / "scripts" / "train.py"), *long, f"hydra.run.dir={run}"],
+            stdout=output, stderr=subprocess.STDOUT, cwd=ROOT)
+        deadline = time.monotonic() + 120
+        while not (run / "best_checkpoint.pt").exists():
+            assert process.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+        process.send_signal(signal.SIGINT)
+        process.wait(timeout=120)
+    assert process.returncode == 128 + signal.SIGINT
+    first = json.loads((run / "train_result.json").read_text())
+    assert first["interrupted"] and 0 < first["env_steps"] < 4000000
+    assert train(run, *long, "train.resume=true").returncode == 0
+    assert train(reference, *long).returncode == 0
+    resumed = torch.load(run / "checkpoint.pt", weights_only=False)["learner"]
+    straight = torch.load(reference / "checkpoint.pt", weights_only=False)["learner"]
+    assert resumed["env_steps"] == straight["env_steps"] == 4000000
+    assert torch.equal(resumed["q"], straight["q"])
+    data = json.loads((run / "train_result.json").read_text())
+    assert data["seconds"] > first["seconds"]  # both processes' learning time
+    assert data["sps"] == pytest.approx(data["env_steps"] / data["seconds"])
+    assert data["startup_seconds"] > 0
+
+
+def test_non_finite_report_fields_become_null():
+    from deepcsrl.training import _finite_or_none
+
+    report = {"a": float("nan"), "b": [1.0, float("inf"), {"c": -float("inf")}], "d": "x"}
+    assert _finite_or_none(report) == {"a": None, "b": [1.0, None, {"c": None}], "d": "x"}
