@@ -7,6 +7,7 @@ Core packages never import this module.
 from __future__ import annotations
 
 import logging
+import shutil
 import sys
 import time
 from dataclasses import dataclass
@@ -48,14 +49,28 @@ class Setup:
         return self.translation.automaton
 
 
-def run_or_exit(command: str, work, *args):
-    """``work(*args)``; bad input (any :class:`DeepCSRLError`) ends the program with exit status
-    2 and one line naming the problem instead of a traceback."""
+def run_or_exit(command: str, work, cfg, run_dir):
+    """``work(cfg, run_dir)``; bad input (any :class:`DeepCSRLError`) ends the program with exit
+    status 2 and one line naming the problem instead of a traceback, and removes the run dir if
+    it holds nothing but what Hydra wrote into it for this failed start."""
     try:
-        return work(*args)
+        return work(cfg, run_dir)
     except DeepCSRLError as error:
         print(f"{command}: {error}", file=sys.stderr)
+        run_dir = Path(run_dir)
+        logging.shutdown()  # close Hydra's log file before removing it
+        if run_dir.is_dir() and all(p.name == ".hydra" or p.suffix == ".log"
+                                    for p in run_dir.iterdir()):
+            shutil.rmtree(run_dir, ignore_errors=True)
         sys.exit(2)
+
+
+def _cell(game_cfg: DictConfig, key: str) -> tuple[int, int]:
+    value = game_cfg.get(key)
+    if not (OmegaConf.is_list(value) and len(value) == 2
+            and all(isinstance(v, int) and not isinstance(v, bool) for v in value)):
+        raise ConfigError(f"game.{key} must be a cell [row, column], got {value!r}")
+    return tuple(value)
 
 
 def build_grid_game(game_cfg: DictConfig) -> GridGame:
@@ -68,11 +83,12 @@ def build_grid_game(game_cfg: DictConfig) -> GridGame:
     else:
         grid_map = load_map(game_cfg.map)
     if dynamics == "robust":
-        return robust_game(grid_map, tuple(game_cfg.start))
+        return robust_game(grid_map, _cell(game_cfg, "start"))
     if dynamics == "adversary":
         if game_cfg.get("adversary_start") is None:
             raise ConfigError("game.dynamics=adversary needs game.adversary_start")
-        return adversary_game(grid_map, tuple(game_cfg.start), tuple(game_cfg.adversary_start))
+        return adversary_game(grid_map, _cell(game_cfg, "start"),
+                              _cell(game_cfg, "adversary_start"))
     raise ConfigError(f"unknown game.dynamics {dynamics!r}; use 'robust' or 'adversary'")
 
 

@@ -49,6 +49,7 @@ from deepcsrl.io import write_atomic, write_json
 from deepcsrl.learn.deep import DeepConfig, DeepLearner, train_deep
 from deepcsrl.learn.networks import grid_game_features, one_hot_game_features
 from deepcsrl.learn.tabular import TabularConfig, TabularLearner, train_tabular
+from deepcsrl.options import build_config, check_range, coerce
 from deepcsrl.product import build_product
 
 log = logging.getLogger(__name__)
@@ -72,9 +73,38 @@ def _agent_config(agent: DictConfig):
         raise ConfigError(f"unknown agent.{unknown[0]} for agent={agent.name}; known: "
                           f"{sorted(fields)}")
     try:
-        return config_type(**{k: v for k, v in agent.items() if k in fields})
+        return build_config(config_type, {k: v for k, v in agent.items() if k in fields},
+                            "agent")
     except ValueError as error:
         raise ConfigError(f"agent={agent.name}: {error}") from None
+
+
+TRAIN_RANGES = {"train.eval_every": (1, None, "[]"), "train.log_every": (1, None, "[]"),
+                "train.checkpoint_every_s": (0, None, "()"), "train.tolerance": (0, 1, "[)"),
+                "train.stop_after_steps": (1, None, "[]"), "threads": (1, None, "[]")}
+"""Allowed values of the train command's own options (None allowed where it is a default)."""
+TRAIN_TYPES = {"seed": int, "train.eval_every": int, "train.log_every": int,
+               "train.checkpoint_every_s": float, "train.tolerance": float,
+               "train.stop_after_steps": int | None, "threads": int | None,
+               "train.resume": bool, "train.overwrite": bool, "train.figure_every_eval": bool,
+               "device": str}
+
+
+def check_train_options(cfg: DictConfig) -> None:
+    """Every option of the train command outside ``agent``: types, ranges, device, tolerances."""
+    try:
+        for key, annotation in TRAIN_TYPES.items():
+            value = coerce(key, OmegaConf.select(cfg, key), annotation)
+            if key in TRAIN_RANGES and value is not None:
+                check_range(key, value, *TRAIN_RANGES[key])
+        for tau in cfg.train.report_tolerances:
+            check_range("train.report_tolerances", coerce("train.report_tolerances", tau, float),
+                        0, 1, "()")
+        torch.device(cfg.device)
+    except (ValueError, RuntimeError) as error:
+        if "device" in str(error).lower() and "must be" not in str(error):
+            error = f"device={cfg.device!r} is not a torch device (use cpu or cuda)"
+        raise ConfigError(str(error)) from None
 
 
 def _new_learner(cfg: DictConfig, config, env: BatchedProductEnv, setup):
@@ -236,6 +266,7 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
 
     out_dir = Path(out_dir)
     started = time.perf_counter()
+    check_train_options(cfg)
     torch.manual_seed(int(cfg.seed))
     if cfg.get("threads") is not None:
         torch.set_num_threads(int(cfg.threads))

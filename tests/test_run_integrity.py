@@ -57,7 +57,7 @@ def test_a_corrupt_checkpoint_is_named_before_any_solving(tmp_path, content):
 
 
 def test_a_diverged_run_stops_with_a_message_and_still_writes_its_results(tmp_path):
-    result = train(tmp_path, *TINY, "agent.alpha_start=5.0", "agent.alpha_end=5.0",
+    result = train(tmp_path, *TINY, "agent.q_init=1e308",
                    "agent.total_steps=5000000")
     assert result.returncode == 1, result.stderr[-2000:]
     assert "diverged by" in result.stderr and "too large" in result.stderr

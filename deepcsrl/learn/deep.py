@@ -32,6 +32,7 @@ from __future__ import annotations
 import copy as copying
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 import torch
@@ -41,6 +42,7 @@ from deepcsrl.envs.batched import BatchedProductEnv
 from deepcsrl.learn.networks import QNetwork, product_features
 from deepcsrl.learn.relabel import Relabeler
 from deepcsrl.learn.replay import Batch, ReplayBuffer
+from deepcsrl.options import check_range
 from deepcsrl.learn.rollout import (
     epsilon_greedy_rollout,
     greedy_actions,
@@ -108,19 +110,25 @@ class DeepConfig:
     by ``γ_B``). Every value lies there, so the fixed point is unchanged; it stops values from
     drifting out of the range (measured: below 0 at the start state)."""
 
+    RANGES: ClassVar[dict] = {
+        **{name: (1, None, "[]") for name in (
+            "total_steps", "num_envs", "episode_length", "n_step", "hidden", "layers",
+            "buffer_size", "batch_size", "gradient_steps", "target_update_every")},
+        "learning_starts": (0, None, "[]"), "learning_rate": (0, None, "()"),
+        "learning_rate_end": (0, None, "[]"), "target_tau": (0, 1, "(]"),
+        "action_gap": (0, 1, "[)"), "huber_delta": (0, None, "()"),
+        "max_grad_norm": (0, None, "()"), "epsilon_start": (0, 1, "[]"),
+        "epsilon_end": (0, 1, "[]"), "exploration_fraction": (0, 1, "(]"),
+        "reward_scale": (0, None, "()"),
+    }
+    """Allowed values, checked by :func:`deepcsrl.options.build_config` and here."""
+
     def __post_init__(self) -> None:
         if self.loss not in LOSSES:
             raise ValueError(f"loss={self.loss!r} is not one of {LOSSES}")
-        if not 0.0 <= self.action_gap < 1.0:
-            raise ValueError(f"action_gap must be in [0, 1), got {self.action_gap}")
-        if not 0.0 < self.target_tau <= 1.0:
-            raise ValueError(f"target_tau must be in (0, 1], got {self.target_tau}")
-        for name in ("num_envs", "n_step", "batch_size", "buffer_size", "gradient_steps",
-                     "target_update_every", "episode_length"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if self.reward_scale is not None and self.reward_scale <= 0:
-            raise ValueError(f"reward_scale must be positive, got {self.reward_scale}")
+        for name, bounds in self.RANGES.items():
+            if getattr(self, name) is not None:
+                check_range(name, getattr(self, name), *bounds)
 
 
 class DeepLearner:

@@ -23,11 +23,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 import torch
 
 from deepcsrl.envs.batched import BatchedProductEnv
+from deepcsrl.options import check_range
 from deepcsrl.learn.relabel import Relabeler
 from deepcsrl.learn.rollout import (
     epsilon_greedy_rollout,
@@ -68,9 +70,18 @@ class TabularConfig:
     """Counterfactual relabeling: every sampled game step also updates the same step from every
     other DRA state and copy (see :mod:`deepcsrl.learn.relabel`). One-step targets only."""
 
+    RANGES: ClassVar[dict] = {
+        "total_steps": (1, None, "[]"), "num_envs": (1, None, "[]"),
+        "episode_length": (1, None, "[]"), "epsilon_start": (0, 1, "[]"),
+        "epsilon_end": (0, 1, "[]"), "alpha_start": (0, 1, "[]"), "alpha_end": (0, 1, "[]"),
+        "q_init": (None, None, "[]"), "rollout_length": (1, None, "[]"), "lam": (0, 1, "[]"),
+        "action_gap": (0, 1, "[)"),
+    }
+    """Allowed values, checked by :func:`deepcsrl.options.build_config` and here."""
+
     def __post_init__(self) -> None:
-        if not 0.0 <= self.action_gap < 1.0:
-            raise ValueError(f"action_gap must be in [0, 1), got {self.action_gap}")
+        for name, bounds in self.RANGES.items():
+            check_range(name, getattr(self, name), *bounds)
         if self.action_gap > 0 and self.lam > 0:
             raise ValueError("action_gap > 0 needs one-step targets (lam=0)")
         if self.relabel and self.lam > 0:
