@@ -332,6 +332,22 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
                 "grid_mean": _grid_mean(table), "wrong_states": diagnosis.wrong_states,
                 "worst_gap": diagnosis.worst_gap, "mixed": mixed}
 
+    def draw_strategy(result: dict, to_tensorboard: bool) -> None:
+        """``strategy.png`` of an evaluation (a mixed strategy drawn by its most likely action),
+        and the same picture in TensorBoard."""
+        figure = out_dir / "strategy.png"
+        shown = result["strategy"]
+        shown = shown.argmax(axis=1) if shown.ndim == 2 else shown
+        optimum = float(bounds.lower[bounds.product.start])
+        plot_grid_strategy(setup.grid, product, shown, result["certified"], figure,
+                           title=f"{cfg.agent.name} after {result['env_steps']:,} steps: "
+                                 f"certified {result['start']:.4f} (optimum {optimum:.4f})")
+        if to_tensorboard:
+            import matplotlib.image
+
+            writer.add_image("eval/strategy", matplotlib.image.imread(figure)[..., :3],
+                             result["env_steps"], dataformats="HWC")
+
     def checkpoint_extra() -> dict:
         return {"agent": cfg.agent.name, "identity": run_identity(cfg), "best": best,
                 "next_eval": next_eval, "history": history, "hydra_files": hydra_files,
@@ -377,6 +393,8 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
                 _save_checkpoint(best_path, current, env, checkpoint_extra())
             writer.add_scalar("eval/best_certified_probability", best["certified_probability"],
                               step)
+            if cfg.train.figure_every_eval:
+                draw_strategy(result, to_tensorboard=True)
             while next_eval <= step:  # one evaluation per callback, never falling behind
                 next_eval += int(cfg.train.eval_every)
         print(f"\r{step:>14,d} steps  {sps:>12,.0f} SPS  ε={stats['epsilon']:.3f}  "
@@ -443,18 +461,7 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
         "config": OmegaConf.to_container(cfg, resolve=True),
     }
     write_json(out_dir / "train_result.json", _finite_or_none(result))
-    figure = out_dir / "strategy.png"
-    optimum = result["start"]["optimum_lower"]
-    shown = final["strategy"]  # a mixed strategy is drawn by its most likely action
-    shown = shown.argmax(axis=1) if shown.ndim == 2 else shown
-    plot_grid_strategy(setup.grid, product, shown, final["certified"], figure,
-                       title=f"{cfg.agent.name} after {learner.env_steps:,} steps: certified "
-                             f"{final['start']:.4f} (optimum {optimum:.4f})")
-    if cfg.train.figure_every_eval:
-        import matplotlib.image
-
-        writer.add_image("eval/strategy", matplotlib.image.imread(figure)[..., :3],
-                         learner.env_steps, dataformats="HWC")
+    draw_strategy(final, to_tensorboard=bool(cfg.train.figure_every_eval))
     hparams = {f"agent.{k}": ("null" if v is None else v) for k, v in asdict(config).items()}
     hparams.update({"seed": int(cfg.seed), **{f"discounts.{k}": v
                                                for k, v in result["discounts"].items()}})

@@ -50,6 +50,19 @@ def test_good_map_parses():
     assert grid.labels[1][1] == {"c", "d"}
 
 
+def test_label_sets_may_hold_spaces():
+    grid = parse_map(GOOD.replace("{c,d}", "{c, d}").replace("{b}", "{ b }"))
+    assert grid.labels[1][1] == {"c", "d"} and grid.labels[0][0] == {"b"}
+
+
+def test_the_adversary_games_reserved_proposition_is_refused_on_a_map():
+    from deepcsrl.games import adversary_game
+
+    grid = parse_map(GOOD.replace("{b}", "{a}"))
+    with pytest.raises(GameError, match="reserves"):
+        adversary_game(grid, (0, 0), (1, 0))
+
+
 @pytest.mark.parametrize(
     "text, message",
     [

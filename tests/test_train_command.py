@@ -42,13 +42,16 @@ def test_writes_results_checkpoints_and_tensorboard(tmp_path):
     assert events
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    tags = set()
+    tags, images = set(), 0
     for event in events:
-        accumulator = EventAccumulator(str(event))
+        accumulator = EventAccumulator(str(event), size_guidance={"images": 0})
         accumulator.Reload()
         tags |= set(accumulator.Tags()["scalars"])
+        if "eval/strategy" in accumulator.Tags()["images"]:
+            images += len(accumulator.Images("eval/strategy"))
     assert {"losses/td_loss", "charts/epsilon", "charts/SPS", "charts/q_start",
-            "eval/certified_probability"} <= tags
+            "eval/certified_probability", "eval/wrong_states", "eval/worst_gap"} <= tags
+    assert images == len(data["history"])  # every evaluation, the final one included
 
 
 def test_resume_gives_the_same_q_table_as_an_uninterrupted_run(tmp_path):

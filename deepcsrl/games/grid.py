@@ -180,7 +180,7 @@ def parse_map(text: str, source: str = "<map>") -> GridMap:
     labels = []
     for line_no, column0, row in label_rows:
         cells = []
-        for match in re.finditer(r"\S+", row):
+        for match in re.finditer(r"\{[^{}]*\}|\S+", row):  # a set may hold spaces: {a, b}
             token = match.group()
             column = column0 + match.start()
             parsed = _LABEL_TOKEN.fullmatch(token)
@@ -339,6 +339,9 @@ def adversary_game(grid: GridMap, robot_start=(0, 3), adversary_start=(4, 1)) ->
     ``(robot * F + adversary) * 2 + turn`` with turn 0 the controller's. Both players' actions are
     N/S/E/W with 0.8 intended and 0.1 to each side.
     """
+    if CAUGHT in grid.aps:
+        raise GameError(f"map {grid.name} labels cells with {CAUGHT!r}, which the adversary game "
+                        f"reserves for 'robot and adversary share a cell': rename it")
     robot_start = grid.check_cell(robot_start, "robot start cell")
     adversary_start = grid.check_cell(adversary_start, "adversary start cell")
     cells = grid.free_cells()
