@@ -78,7 +78,8 @@ def test_a_run_shorter_than_eval_every_still_has_a_best_and_a_history(tmp_path):
 
 def test_evaluations_keep_their_cadence_when_eval_every_is_shorter_than_logging(tmp_path):
     # a callback every 10 iterations of 256 steps (2,560 steps), an evaluation asked every 1,000
-    assert train(tmp_path, *TINY, "agent.total_steps=30000", "train.eval_every=1000").returncode == 0
+    result = train(tmp_path, *TINY, "agent.total_steps=30000", "train.eval_every=1000")
+    assert result.returncode == 0
     steps = [h["env_steps"] for h in json.loads((tmp_path / "train_result.json").read_text())
              ["history"]]
     assert steps == sorted(set(steps)) and len(steps) >= 11  # every callback evaluates

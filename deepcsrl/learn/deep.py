@@ -42,7 +42,6 @@ from deepcsrl.envs.batched import BatchedProductEnv
 from deepcsrl.learn.networks import QNetwork, product_features
 from deepcsrl.learn.relabel import Relabeler
 from deepcsrl.learn.replay import Batch, ReplayBuffer
-from deepcsrl.options import check_range
 from deepcsrl.learn.rollout import (
     epsilon_greedy_rollout,
     greedy_actions,
@@ -51,6 +50,8 @@ from deepcsrl.learn.rollout import (
     state_values,
     tolerance_strategy,
 )
+from deepcsrl.learn.timing import PhaseTimer, untimed
+from deepcsrl.options import check_range
 
 LOSSES = ("huber", "mse")
 
@@ -257,6 +258,7 @@ def train_deep(
     learner: DeepLearner,
     on_iteration: Callable[[DeepLearner, dict], bool] | None = None,
     log_every: int = 100,
+    timer: PhaseTimer | None = None,
 ) -> DeepLearner:
     """Run deep minimax-Q until ``config.total_steps`` environment steps (``env`` already reset,
     or restored with the learner from a checkpoint).
@@ -264,7 +266,9 @@ def train_deep(
     Args:
         on_iteration: called every ``log_every`` iterations with the learner and the latest
             statistics (``epsilon``, ``td_loss``, ``gradient_steps``); returning False stops.
+        timer: adds each phase's wall time to ``timer.seconds`` (see ``scripts/bench_deep.py``).
     """
+    phase = timer or untimed
     network, target, buffer = learner.network, learner.target, learner.buffer
     relabeler = Relabeler(env) if config.relabel else None
     scale = learner.reward_scale
@@ -281,47 +285,54 @@ def train_deep(
             group["lr"] = learning_rate
 
         # --- act: T steps of ε-greedy play for whichever player owns each play's state
-        played = epsilon_greedy_rollout(env, network, epsilon, T, torch.float32)
+        with phase("act"):
+            played = epsilon_greedy_rollout(env, network, epsilon, T, torch.float32)
         state, action, successor = played.state, played.action, played.next_state  # [T, N]
-        returns, products, ends, loops = n_step_transitions(
-            played.reward, played.discount, state, successor, played.greedy, played.truncated,
-            config.consistent)
+        with phase("n_step"):
+            returns, products, ends, loops = n_step_transitions(
+                played.reward, played.discount, state, successor, played.greedy,
+                played.truncated, config.consistent)
         new = {"state": state.view(-1), "action": action.view(-1), "reward": returns.view(-1),
                "discount": products.view(-1), "next_state": ends.view(-1),
                "loop": loops.view(-1)}
         if relabeler is not None:  # one-step siblings of every game step (column 0 is original)
-            relabeled = relabeler.expand(state.view(-1), action.view(-1), successor.view(-1))
-            keep = relabeled.valid[:, 1:]
-            s, a = relabeled.state[:, 1:][keep], relabeled.action[:, 1:][keep]
-            r, d = env.reward_discount(s, a)
-            sibling = {"state": s, "action": a, "reward": r, "discount": d,
-                       "next_state": relabeled.next_state[:, 1:][keep],
-                       "loop": torch.zeros_like(s, dtype=torch.bool)}
-            new = {name: torch.cat([new[name], sibling[name]]) for name in new}
-        new["reward"] = new["reward"] * scale
-        buffer.add(**new, next_owner=env.owner[new["next_state"]],
-                   next_mask=env.action_mask[new["next_state"]])
+            with phase("relabel"):
+                relabeled = relabeler.expand(state.view(-1), action.view(-1), successor.view(-1))
+                keep = relabeled.valid[:, 1:]
+                s, a = relabeled.state[:, 1:][keep], relabeled.action[:, 1:][keep]
+                r, d = env.reward_discount(s, a)
+                sibling = {"state": s, "action": a, "reward": r, "discount": d,
+                           "next_state": relabeled.next_state[:, 1:][keep],
+                           "loop": torch.zeros_like(s, dtype=torch.bool)}
+                new = {name: torch.cat([new[name], sibling[name]]) for name in new}
+        with phase("store"):
+            new["reward"] = new["reward"] * scale
+            buffer.add(**new, next_owner=env.owner[new["next_state"]],
+                       next_mask=env.action_mask[new["next_state"]])
         learner.env_steps += N * T
 
         # --- learn: regress Q(s, a) on the minimax double-Q target
         if buffer.size >= config.learning_starts:
             for _ in range(config.gradient_steps):
-                batch = buffer.sample(config.batch_size, learner.generator)
-                y = minimax_targets(batch, network, target, config.double_q,
-                                    config.action_gap, env.action_mask, env.owner,
-                                    value_bound=learner.value_bound if config.clamp_targets
-                                    else None)
-                q = network(batch.state).gather(1, batch.action[:, None])[:, 0]
-                loss = loss_fn(q, y)
-                learner.optimizer.zero_grad(set_to_none=True)
-                loss.backward()
-                nn.utils.clip_grad_norm_(network.parameters(), config.max_grad_norm)
-                learner.optimizer.step()
-                learner.gradient_steps += 1
-                if learner.gradient_steps % config.target_update_every == 0:
-                    with torch.no_grad():
-                        for p_target, p in zip(target.parameters(), network.parameters()):
-                            p_target.lerp_(p, config.target_tau)
+                with phase("sample"):
+                    batch = buffer.sample(config.batch_size, learner.generator)
+                with phase("targets"):
+                    y = minimax_targets(batch, network, target, config.double_q,
+                                        config.action_gap, env.action_mask, env.owner,
+                                        value_bound=learner.value_bound if config.clamp_targets
+                                        else None)
+                with phase("update"):
+                    q = network(batch.state).gather(1, batch.action[:, None])[:, 0]
+                    loss = loss_fn(q, y)
+                    learner.optimizer.zero_grad(set_to_none=True)
+                    loss.backward()
+                    nn.utils.clip_grad_norm_(network.parameters(), config.max_grad_norm)
+                    learner.optimizer.step()
+                    learner.gradient_steps += 1
+                    if learner.gradient_steps % config.target_update_every == 0:
+                        with torch.no_grad():
+                            for p_target, p in zip(target.parameters(), network.parameters()):
+                                p_target.lerp_(p, config.target_tau)
 
         iteration = learner.env_steps // (N * T)
         if on_iteration is not None and iteration % log_every == 0:

@@ -1,0 +1,69 @@
+"""Where the time of a deep minimax-Q iteration goes, per phase, on the configured device.
+
+    python scripts/bench_deep.py                       # robust and adversary, 2e6 env steps each
+    python scripts/bench_deep.py --cases adversary --steps 4000000 --device cuda
+
+Prints each phase's share of the timed total and its milliseconds per iteration, plus env steps/s
+and gradient steps/s with the timer on (on a GPU the timer synchronises after every phase).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+from pathlib import Path
+
+import torch
+from hydra import compose, initialize_config_dir
+
+from deepcsrl.envs import BatchedProductEnv
+from deepcsrl.experiment import build_setup
+from deepcsrl.learn.deep import DeepLearner, train_deep
+from deepcsrl.learn.networks import one_hot_game_features
+from deepcsrl.learn.timing import PhaseTimer
+from deepcsrl.product import build_product
+from deepcsrl.training import _agent_config
+
+CONFIGS = str(Path(__file__).resolve().parents[1] / "configs")
+
+
+def bench(case: str, steps: int, device: str) -> None:
+    with initialize_config_dir(config_dir=CONFIGS, version_base=None):
+        cfg = compose("config", overrides=[f"+exp={case}", "agent=deep"])
+    config = dataclasses.replace(_agent_config(cfg.agent), total_steps=steps,
+                                 learning_starts=10_000)
+    setup = build_setup(cfg)
+    product = build_product(setup.game, setup.automaton, setup.discounts)
+    env = BatchedProductEnv(product, config.num_envs, config.episode_length, random_start=True,
+                            device=device, seed=0)
+    env.reset()
+    learner = DeepLearner(env, config, one_hot_game_features(setup.game.num_states))
+    timer = PhaseTimer(device)
+    started = time.perf_counter()
+    train_deep(env, config, learner, timer=timer)
+    seconds = time.perf_counter() - started
+    iterations = learner.env_steps // (config.num_envs * config.n_step)
+    print(f"{case} on {device}: {learner.env_steps:,} env steps in {seconds:.1f} s = "
+          f"{learner.env_steps / seconds:,.0f} env steps/s, "
+          f"{learner.gradient_steps / seconds:,.0f} gradient steps/s "
+          f"({config.gradient_steps} per iteration of {config.num_envs * config.n_step} steps)")
+    for phase, share in sorted(timer.shares().items(), key=lambda item: -item[1]):
+        print(f"  {phase:<8} {share:6.1%}  {1000 * timer.seconds[phase] / iterations:7.2f} ms "
+              f"per iteration")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cases", nargs="+", default=["robust", "adversary"])
+    parser.add_argument("--steps", type=int, default=2_000_000)
+    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--threads", type=int, default=1)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    for case in args.cases:
+        bench(case, args.steps, args.device)
+
+
+if __name__ == "__main__":
+    main()
