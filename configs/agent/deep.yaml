@@ -1,7 +1,8 @@
 # Deep minimax-Q (DQN-style): a Q-network over product states, replay on the device, target
 # network, double Q-learning (argmax at controller states, argmin at environment states).
 name: deep
-total_steps: 500000000   # environment steps over all plays (relabeled siblings do not count)
+total_steps: 40000000    # environment steps over all plays (relabeled siblings do not count);
+                         # robust certifies by then, adversary needs more (README)
 eval_every: 4000000      # env steps between certifications (train.eval_every)
 num_envs: 256            # plays stepped at once
 episode_length: 1000     # steps before truncation (not terminal); restarts in a random state
@@ -13,13 +14,17 @@ layers: 1                # ReLU layers after the summed feature embeddings
 buffer_size: 1000000     # replay capacity in transitions (kept on the training device)
 batch_size: 2048         # transitions per gradient step
 learning_starts: 50000   # transitions in the buffer before the first gradient step
-gradient_steps: 8        # gradient steps per iteration (num_envs * n_step env steps)
+gradient_steps: 32       # per iteration (num_envs * n_step env steps); with 8 the values on robust
+                         # stayed at 0.32 where the exact value is 0.70 (too few updates per sample)
 learning_rate: 0.001     # Adam, at the start ...
-learning_rate_end: 0.0001 # ... falling linearly to this over total_steps (the final strategy settles)
+learning_rate_end: 0.0   # ... falling linearly to this over total_steps: the final strategy is read
+                         # from frozen weights (robust, seed 0: grid mean 0.958 vs 0.95 with 1e-4)
 target_tau: 0.05         # Polyak weight per target update; 1.0 = hard copy
 target_update_every: 1   # gradient steps between target updates
 double_q: true           # online network picks the next action, target network values it
 action_gap: 0.0          # advantage learning β: widens action gaps by 1/(1-β), keeps the best action
+consistent: true         # self-loop-consistent n-step targets: a run back to its start state
+                         # bootstraps the action it took (a held stall is worth ~0, not ~V)
 clamp_targets: true      # clip the bootstrapped value into the value range [0, 1] (unscaled)
 loss: mse                # mse regresses the mean of stochastic targets; huber is biased towards
                          # their median once errors exceed huber_delta (measured: 0.86 for 0.57)

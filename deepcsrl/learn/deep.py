@@ -60,7 +60,7 @@ LOSSES = ("huber", "mse")
 class DeepConfig:
     """Hyper-parameters of deep minimax-Q."""
 
-    total_steps: int = 500_000_000
+    total_steps: int = 40_000_000
     """Environment steps over all plays (relabeled siblings do not count)."""
     num_envs: int = 256
     """Plays stepped at once."""
@@ -76,10 +76,10 @@ class DeepConfig:
     batch_size: int = 2048
     learning_starts: int = 50_000
     """Transitions in the buffer before the first gradient step."""
-    gradient_steps: int = 8
+    gradient_steps: int = 32
     """Gradient steps per iteration (of ``num_envs · n_step`` env steps)."""
     learning_rate: float = 1e-3
-    learning_rate_end: float = 1e-4
+    learning_rate_end: float = 0.0
     """Adam's step size falls linearly from ``learning_rate`` to this over ``total_steps``, so the
     greedy strategy settles at the end (a run's final strategy is what gets certified)."""
     target_tau: float = 0.05
