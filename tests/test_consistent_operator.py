@@ -10,14 +10,13 @@ bootstraps from ``Q(x, a)`` instead of ``V(x)``.
 
 import numpy as np
 import pytest
+from case_studies import case_study
 from test_exact_storm import random_game
 
 from deepcsrl.exact import certified_probability, q_values, solve_discounted
-from deepcsrl.games import CONTROLLER, adversary_game, load_map, robust_game
+from deepcsrl.games import CONTROLLER, load_map, robust_game
 from deepcsrl.logic import translate
 from deepcsrl.product import Discounts, build_product
-
-PHI1 = "GF b & GF c & (FG d | FG e)"
 
 
 def consistent_fixed_point(product, iterations=20000, tolerance=1e-13):
@@ -57,12 +56,9 @@ def greedy_controller(product, q):
 
 @pytest.mark.parametrize("case", ["robust", "adversary"])
 def test_case_studies_greedy_strategy_of_the_fixed_point_is_optimal(case):
-    if case == "robust":
-        game, formula = robust_game(load_map("robust")).game, PHI1
-        discounts = Discounts(0.9, 0.99, 0.9999)
-    else:
-        game, formula = adversary_game(load_map("adversary")).game, f"({PHI1}) & G !a"
-        discounts = Discounts(0.99, 0.999, 0.99999)
+    game, formula = case_study(case)
+    discounts = Discounts(0.9, 0.99, 0.9999) if case == "robust" else Discounts(0.99, 0.999,
+                                                                                 0.99999)
     product = build_product(game, translate(formula), discounts)
     optimum = certified_probability(product, solve_discounted(product).strategy)
     q = consistent_fixed_point(product, iterations=3000)

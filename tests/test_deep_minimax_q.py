@@ -143,11 +143,12 @@ def test_bad_configs_are_refused():
 def test_learns_a_tiny_game_to_its_exact_optimum(n_step, relabel, action_gap):
     product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
     env = BatchedProductEnv(product, 64, max_steps=20, seed=0)
+    # the defaults (consistent targets, clipped bootstraps, step size falling to 0) but for the
+    # sizes; the FINAL strategy is judged
     config = DeepConfig(total_steps=64 * n_step * 1000, num_envs=64, n_step=n_step,
                         relabel=relabel, action_gap=action_gap, hidden=32, buffer_size=20000,
                         batch_size=256, learning_starts=1000, learning_rate=3e-3,
-                        learning_rate_end=3e-3, target_tau=0.05, epsilon_start=0.5,
-                        epsilon_end=0.3, loss="mse")
+                        gradient_steps=8, epsilon_start=0.5, epsilon_end=0.3)
     learner = DeepLearner(env, config, one_hot_game_features(product.game.num_states), seed=0)
     env.reset()
     train_deep(env, config, learner)

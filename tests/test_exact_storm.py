@@ -2,17 +2,17 @@
 
 import numpy as np
 import pytest
+from case_studies import case_study
 from ltl_lasso import random_formula, to_text
 from storm_check import storm_pmin
 
 from deepcsrl.exact import certified_probability, solve_discounted
-from deepcsrl.games import CONTROLLER, adversary_game, game_from_transitions, load_map, robust_game
+from deepcsrl.games import CONTROLLER, game_from_transitions
 from deepcsrl.logic import translate
 from deepcsrl.product import build_product
 
 pytest.importorskip("stormpy", reason="the Storm cross-check needs the [verify] extra")
 
-PHI1 = "GF b & GF c & (FG d | FG e)"
 
 
 def random_game(rng, aps=("p", "q")):
@@ -78,10 +78,7 @@ def test_random_games_formulas_and_strategies(tmp_path):
 
 @pytest.mark.parametrize("case", ["robust", "adversary"])
 def test_case_studies_with_their_discounted_optimal_strategies(case, tmp_path):
-    if case == "robust":
-        game, formula = robust_game(load_map("robust")).game, PHI1
-    else:
-        game, formula = adversary_game(load_map("adversary")).game, f"({PHI1}) & G !a"
+    game, formula = case_study(case)
     product = build_product(game, translate(formula))
     strategy = solve_discounted(product).strategy
     compare(product, strategy, formula, tmp_path)

@@ -3,14 +3,13 @@ give the same values, mixing breaks a stall the environment could hold, bad inpu
 
 import numpy as np
 import pytest
+from case_studies import case_study
 
 from deepcsrl.errors import DeepCSRLError
 from deepcsrl.exact import certified_probability, solve_discounted
-from deepcsrl.games import CONTROLLER, adversary_game, game_from_transitions, load_map, robust_game
+from deepcsrl.games import CONTROLLER, game_from_transitions, load_map, robust_game
 from deepcsrl.logic import translate
 from deepcsrl.product import build_product
-
-PHI1 = "GF b & GF c & (FG d | FG e)"
 
 
 def one_hot(product, strategy):
@@ -21,10 +20,7 @@ def one_hot(product, strategy):
 
 @pytest.mark.parametrize("case", ["robust", "adversary"])
 def test_one_hot_distributions_certify_like_pure_strategies(case):
-    if case == "robust":
-        game, formula = robust_game(load_map("robust")).game, PHI1
-    else:
-        game, formula = adversary_game(load_map("adversary")).game, f"({PHI1}) & G !a"
+    game, formula = case_study(case)
     product = build_product(game, translate(formula))
     strategy = solve_discounted(product).strategy
     np.testing.assert_array_equal(certified_probability(product, one_hot(product, strategy)),

@@ -118,3 +118,14 @@ def test_non_finite_report_fields_become_null():
 
     report = {"a": float("nan"), "b": [1.0, float("inf"), {"c": -float("inf")}], "d": "x"}
     assert _finite_or_none(report) == {"a": None, "b": [1.0, None, {"c": None}], "d": "x"}
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+def test_a_deep_run_resumes_on_cuda(tmp_path):
+    from test_train_command import TINY_DEEP
+
+    cuda = [*TINY_DEEP, "device=cuda"]
+    assert train(tmp_path, *cuda, "train.stop_after_steps=20000").returncode == 0
+    result = train(tmp_path, *cuda, "train.resume=true")
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert json.loads((tmp_path / "train_result.json").read_text())["finished"]

@@ -1,0 +1,13 @@
+"""The paper's two case studies as (game, formula), shared by the tests."""
+
+from deepcsrl.games import adversary_game, load_map, robust_game
+
+PHI1 = "GF b & GF c & (FG d | FG e)"
+PHI2 = f"({PHI1}) & G !a"
+
+
+def case_study(case: str):
+    """``(game, formula)`` of ``robust`` (φ1) or ``adversary`` (φ2)."""
+    if case == "robust":
+        return robust_game(load_map("robust")).game, PHI1
+    return adversary_game(load_map("adversary")).game, PHI2
