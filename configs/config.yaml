@@ -21,6 +21,7 @@ discounts:
 
 automaton:
   max_states: 10000    # refuse LTL formulas whose deterministic Rabin automaton is larger
+  timeout_s: 60        # give up on a formula whose translation by Spot takes longer (null: no limit)
 
 product:
   max_states: 20000000 # refuse products predicted to be larger (checked before building)

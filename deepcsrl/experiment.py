@@ -99,8 +99,10 @@ def discounts_from(cfg: DictConfig) -> Discounts:
 
 def build_setup(cfg: DictConfig) -> Setup:
     grid = build_grid_game(cfg.game)
+    timeout = cfg.automaton.get("timeout_s")
     translation = translate_with_candidates(str(cfg.spec.formula),
-                                            max_states=int(cfg.automaton.max_states))
+                                            max_states=int(cfg.automaton.max_states),
+                                            timeout_s=None if timeout is None else float(timeout))
     return Setup(grid, translation, discounts_from(cfg), int(cfg.product.max_states))
 
 

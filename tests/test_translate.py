@@ -100,3 +100,17 @@ def test_spot_agrees_on_language_of_written_automaton():
 
     for formula in NAMED.values():
         assert spot.are_equivalent(to_spot(translate(formula)), spot.formula(formula)), formula
+
+
+def test_a_translation_that_takes_too_long_is_refused_not_waited_for():
+    import time
+
+    from deepcsrl.errors import AutomatonError
+
+    big = " & ".join(f"(GF p{2 * i} | FG p{2 * i + 1})" for i in range(6))
+    started = time.perf_counter()
+    with pytest.raises(AutomatonError, match="took longer than automaton.timeout_s=0.5"):
+        translate(big, timeout_s=0.5)
+    assert time.perf_counter() - started < 10
+    # and in a child process the result is the same as in this one
+    assert translate("GF b & FG c", timeout_s=30).num_states == translate("GF b & FG c").num_states

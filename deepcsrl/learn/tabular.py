@@ -29,7 +29,6 @@ import numpy as np
 import torch
 
 from deepcsrl.envs.batched import BatchedProductEnv
-from deepcsrl.options import check_range
 from deepcsrl.learn.relabel import Relabeler
 from deepcsrl.learn.rollout import (
     epsilon_greedy_rollout,
@@ -38,6 +37,7 @@ from deepcsrl.learn.rollout import (
     state_values,
     tolerance_strategy,
 )
+from deepcsrl.options import check_range
 
 
 @dataclass

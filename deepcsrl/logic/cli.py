@@ -33,6 +33,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--max-states", type=int, default=DEFAULT_MAX_STATES, help="refuse larger automata"
     )
+    parser.add_argument(
+        "--timeout", type=float, default=60.0, metavar="SECONDS",
+        help="give up on a translation by Spot that takes longer (default 60)"
+    )
     args = parser.parse_args(argv)
     if (args.formula is None) == (args.hoa_in is None):
         print("deepcsrl-ltl2dra: error: give either a FORMULA or --hoa-in FILE", file=sys.stderr)
@@ -41,7 +45,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.hoa_in is not None:
             automaton, candidates = read_hoa(args.hoa_in, max_states=args.max_states), ()
         else:
-            translation = translate_with_candidates(args.formula, max_states=args.max_states)
+            translation = translate_with_candidates(args.formula, max_states=args.max_states,
+                                                    timeout_s=args.timeout)
             automaton, candidates = translation.automaton, translation.candidates
     except DeepCSRLError as error:
         # one line; a formula error's first line already names the formula and position

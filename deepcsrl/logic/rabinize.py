@@ -14,9 +14,8 @@ reachable from the initial state are kept.
 
 from __future__ import annotations
 
-from collections import deque
-
 import math
+from collections import deque
 
 import numpy as np
 

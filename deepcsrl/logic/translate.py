@@ -9,6 +9,7 @@ generalized Rabin). We convert both to Rabin pairs and keep the one with the sma
 from __future__ import annotations
 
 import logging
+import multiprocessing
 from dataclasses import dataclass
 
 import spot
@@ -65,24 +66,30 @@ class Translation:
         return "\n".join(lines)
 
 
-def translate(formula: str, max_states: int = DEFAULT_MAX_STATES) -> RabinAutomaton:
+def translate(formula: str, max_states: int = DEFAULT_MAX_STATES,
+              timeout_s: float | None = None) -> RabinAutomaton:
     """The smallest deterministic complete Rabin automaton Spot gives for ``formula``.
+
+    Args:
+        timeout_s: give up on a candidate whose translation by Spot takes longer (it then runs
+            in a child process that is killed; None: no limit, in this process).
 
     Raises:
         FormulaError: the formula does not parse.
-        AutomatonError: every candidate needs more than ``max_states`` states.
+        AutomatonError: every candidate needs more than ``max_states`` states or time.
     """
-    return translate_with_candidates(formula, max_states).automaton
+    return translate_with_candidates(formula, max_states, timeout_s).automaton
 
 
-def translate_with_candidates(formula: str, max_states: int = DEFAULT_MAX_STATES) -> Translation:
+def translate_with_candidates(formula: str, max_states: int = DEFAULT_MAX_STATES,
+                              timeout_s: float | None = None) -> Translation:
     """Like :func:`translate`, also reporting the size of every candidate."""
     parsed = parse_formula(formula)
     aps = atomic_propositions(parsed)
     if len(aps) > MAX_APS:
         raise AutomatonError(f"{len(aps)} propositions; at most {MAX_APS} are supported")
     candidates = tuple(
-        _candidate(parsed, formula, aps, output, max_states) for output in CANDIDATES
+        _candidate(parsed, formula, aps, output, max_states, timeout_s) for output in CANDIDATES
     )
     usable = [c for c in candidates if c.automaton is not None]
     if not usable:
@@ -94,14 +101,52 @@ def translate_with_candidates(formula: str, max_states: int = DEFAULT_MAX_STATES
     return translation
 
 
-def _candidate(
-    formula: spot.formula, text: str, aps, output: str, max_states: int
-) -> Candidate:
+def _spot_translate(formula: spot.formula, output: str, max_states: int) -> spot.twa_graph:
     # det-max-states stops Spot's determinization early instead of exhausting memory; Spot then
     # returns a nondeterministic automaton, which we report as too large.
-    automaton = spot.translate(
+    return spot.translate(
         formula, "deterministic", output, "complete", xargs=f"det-max-states={max_states}"
     )
+
+
+def _spot_translate_in_child(formula: spot.formula, output: str, max_states: int,
+                             timeout_s: float) -> spot.twa_graph | None:
+    """:func:`_spot_translate` in a forked child that is killed after ``timeout_s`` (Spot's C++
+    cannot be interrupted from Python); None when it ran out of time."""
+    context = multiprocessing.get_context("fork")
+    receive, send = context.Pipe(duplex=False)
+
+    def work() -> None:
+        send.send(_spot_translate(formula, output, max_states).to_str("hoa"))
+
+    child = context.Process(target=work, daemon=True)
+    child.start()
+    send.close()
+    if not receive.poll(timeout_s):
+        child.kill()
+        child.join()
+        return None
+    try:
+        text = receive.recv()
+    except EOFError:  # the child died without an answer
+        raise AutomatonError(f"Spot's translation ({output}) failed in its child process"
+                             ) from None
+    finally:
+        child.join()
+    return spot.automaton(text + "\n")
+
+
+def _candidate(
+    formula: spot.formula, text: str, aps, output: str, max_states: int,
+    timeout_s: float | None = None,
+) -> Candidate:
+    if timeout_s is None:
+        automaton = _spot_translate(formula, output, max_states)
+    else:
+        automaton = _spot_translate_in_child(formula, output, max_states, timeout_s)
+        if automaton is None:
+            return Candidate(output, None, f"Spot's translation took longer than "
+                                           f"automaton.timeout_s={timeout_s:g} s")
     if not spot.is_deterministic(automaton):
         return Candidate(output, None, f"needs more than max_states={max_states} states")
     aps_found, delta, marks, initial, acceptance = tables_from_spot(automaton, extra_aps=aps)
