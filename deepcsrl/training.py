@@ -137,8 +137,8 @@ def _save_checkpoint(path: Path, learner, env: BatchedProductEnv, extra: dict) -
 
 class StopRequest:
     """Ctrl-C (SIGINT) and SIGTERM set a flag instead of raising in the middle of an update; the
-    loop stops at its next callback boundary, so the checkpoint it then writes continues bit for
-    bit. ``signal`` is the number of the first signal received (None if none)."""
+    learner stops at the end of its current iteration, so the checkpoint then written continues
+    bit for bit. ``signal`` is the number of the first signal received (None if none)."""
 
     def __init__(self) -> None:
         self.signal: int | None = None
@@ -157,7 +157,7 @@ class StopRequest:
             if self.signal is not None:  # a second Ctrl-C: stop now
                 raise KeyboardInterrupt
             self.signal = signum
-            log.warning("signal %d: stopping at the next iteration boundary (again to abort)",
+            log.warning("signal %d: stopping at the end of this iteration (again to abort)",
                         signum)
 
         previous = {sig: signal.signal(sig, request) for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -403,14 +403,15 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
         if now - last["checkpoint"] >= float(cfg.train.checkpoint_every_s):
             _save_checkpoint(checkpoint_path, current, env, checkpoint_extra())
             last["checkpoint"] = now
-        return not stop and (stop_after is None or step < int(stop_after))
+        return stop_after is None or step < int(stop_after)
 
     diverged: str | None = None
     stop = StopRequest()
     startup_seconds = time.perf_counter() - started
     learning_started = time.perf_counter()
     with stop.installed():
-        train_agent(env, config, learner, on_iteration, log_every=int(cfg.train.log_every))
+        train_agent(env, config, learner, on_iteration, log_every=int(cfg.train.log_every),
+                    stop=lambda: bool(stop))
     print(file=sys.stderr)
     interrupted = bool(stop)
     if interrupted:

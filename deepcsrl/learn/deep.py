@@ -258,6 +258,7 @@ def train_deep(
     learner: DeepLearner,
     on_iteration: Callable[[DeepLearner, dict], bool] | None = None,
     log_every: int = 100,
+    stop: Callable[[], bool] | None = None,
     timer: PhaseTimer | None = None,
 ) -> DeepLearner:
     """Run deep minimax-Q until ``config.total_steps`` environment steps (``env`` already reset,
@@ -266,6 +267,7 @@ def train_deep(
     Args:
         on_iteration: called every ``log_every`` iterations with the learner and the latest
             statistics (``epsilon``, ``td_loss``, ``gradient_steps``); returning False stops.
+        stop: checked after every iteration; True ends the run there.
         timer: adds each phase's wall time to ``timer.seconds`` (see ``scripts/bench_deep.py``).
     """
     phase = timer or untimed
@@ -341,4 +343,6 @@ def train_deep(
                      "gradient_steps": learner.gradient_steps}
             if on_iteration(learner, stats) is False:
                 break
+        if stop is not None and stop():  # e.g. Ctrl-C: end at this iteration's boundary
+            break
     return learner

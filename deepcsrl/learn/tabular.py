@@ -127,6 +127,7 @@ def train_tabular(
     learner: TabularLearner | None = None,
     on_iteration: Callable[[TabularLearner, dict], bool] | None = None,
     log_every: int = 100,
+    stop: Callable[[], bool] | None = None,
 ) -> TabularLearner:
     """Run minimax-Q until ``config.total_steps`` environment steps.
 
@@ -134,6 +135,7 @@ def train_tabular(
         learner: continue this run (from a checkpoint); a fresh Q-table otherwise.
         on_iteration: called every ``log_every`` iterations with the learner and the latest
             statistics (``epsilon``, ``alpha``, ``td_loss``); returning False stops the run.
+        stop: checked after every iteration; True ends the run there.
     """
     device = env.device
     P, A = env.num_states, env.num_actions
@@ -183,6 +185,8 @@ def train_tabular(
                      "td_loss": float((td_error ** 2).sum() / weight.sum())}
             if on_iteration(learner, stats) is False:
                 break
+        if stop is not None and stop():  # e.g. Ctrl-C: end at this iteration's boundary
+            break
     return learner
 
 
