@@ -44,7 +44,8 @@ train:
   figure_every_eval: true     # add the strategy figure to TensorBoard at every evaluation
   tolerance: 0.0              # 0: the run's strategy is the greedy one; > 0: the controller mixes
                               # uniformly over game actions within tolerance*|max Q| of the best
-  report_tolerances: [0.001, 0.01]  # also certify the mixed strategy at these tolerances (history)
+  report_tolerances: []       # also certify the mixed strategy at these tolerances (history, TB);
+                              # each costs one more certification per evaluation
 
 hydra:
   run:

@@ -6,15 +6,20 @@ Files in the run directory:
 * ``tensorboard/``: ``losses/td_loss``, ``charts/epsilon``, ``charts/alpha`` (tabular) or
   ``charts/learning_rate`` and ``charts/gradient_steps`` (deep), ``charts/SPS``,
   ``charts/q_start``, ``eval/certified_probability`` (at the start state),
-  ``eval/best_certified_probability``, ``eval/certified_grid_mean``, the strategy figure, and the
-  hyper-parameters.
+  ``eval/best_certified_probability``, ``eval/certified_grid_mean``, ``eval/wrong_states`` and
+  ``eval/worst_gap`` (the greedy strategy against the exact discounted game),
+  ``eval/mixed_certified_probability/tolerance_τ``, the strategy figure at every evaluation, and
+  the hyper-parameters.
 * ``checkpoint.pt`` (latest, atomic: learner state, env state, generators, history) and
   ``best_checkpoint.pt`` (best certified at the start).
 
-The agents (``AGENTS``) share this loop: each has a config dataclass and a training function
-that calls back every ``train.log_every`` iterations; learners expose ``env_steps``,
-``q_values(states)``, ``strategy(env)`` and ``state_dict()`` / ``load_state_dict()``.
 * ``train_result.json`` and ``strategy.png`` at the end.
+
+The agents (``AGENTS``) share this loop: each has a config dataclass and a training function
+that calls back every ``train.log_every`` iterations and checks a stop flag after every
+iteration; learners expose ``env_steps``, ``q_values(states)``, ``strategy(env, tolerance)`` and
+``state_dict()`` / ``load_state_dict()``. A run's identity (:func:`run_identity`) travels in its
+checkpoints; :func:`load_checkpoint` refuses another run's.
 
 Core packages never import this module.
 """

@@ -86,7 +86,8 @@ def test_evaluations_keep_their_cadence_when_eval_every_is_shorter_than_logging(
 
 
 def test_interrupted_and_resumed_equals_uninterrupted_and_times_add_up(tmp_path):
-    long = [*TINY, "agent.total_steps=4000000", "train.log_every=2"]
+    long = [*TINY, "agent.num_envs=4096", "agent.total_steps=8000000", "train.log_every=2",
+            "train.eval_every=1000000"]
     run, reference = tmp_path / "run", tmp_path / "reference"
     with (tmp_path / "log.txt").open("w") as output:
         process = subprocess.Popen(
@@ -100,12 +101,12 @@ def test_interrupted_and_resumed_equals_uninterrupted_and_times_add_up(tmp_path)
         process.wait(timeout=120)
     assert process.returncode == 128 + signal.SIGINT
     first = json.loads((run / "train_result.json").read_text())
-    assert first["interrupted"] and 0 < first["env_steps"] < 4000000
+    assert first["interrupted"] and 0 < first["env_steps"] < 8000000
     assert train(run, *long, "train.resume=true").returncode == 0
     assert train(reference, *long).returncode == 0
     resumed = torch.load(run / "checkpoint.pt", weights_only=False)["learner"]
     straight = torch.load(reference / "checkpoint.pt", weights_only=False)["learner"]
-    assert resumed["env_steps"] == straight["env_steps"] == 4000000
+    assert resumed["env_steps"] >= 8000000 and resumed["env_steps"] == straight["env_steps"]
     assert torch.equal(resumed["q"], straight["q"])
     data = json.loads((run / "train_result.json").read_text())
     assert data["seconds"] > first["seconds"]  # both processes' learning time

@@ -15,7 +15,8 @@ TINY = ["+exp=robust", "agent=tabular", "agent.total_steps=120000", "agent.num_e
         "train.log_every=10", "train.eval_every=50000", "seed=3"]
 TINY_DEEP = ["+exp=adversary", "agent.total_steps=40000", "agent.num_envs=64", "agent.n_step=4",
              "agent.hidden=32", "agent.batch_size=256", "agent.learning_starts=2000",
-             "agent.buffer_size=50000", "train.log_every=5", "train.eval_every=15000", "seed=3"]
+             "agent.buffer_size=50000", "agent.gradient_steps=8", "train.log_every=5",
+             "train.eval_every=15000", "seed=3"]
 
 
 def train(run_dir, *overrides):
@@ -26,7 +27,7 @@ def train(run_dir, *overrides):
 
 
 def test_writes_results_checkpoints_and_tensorboard(tmp_path):
-    result = train(tmp_path, *TINY)
+    result = train(tmp_path, *TINY, "train.report_tolerances=[0.001]")
     assert result.returncode == 0, result.stderr
     data = json.loads((tmp_path / "train_result.json").read_text())
     assert data["agent"] == "tabular" and data["env_steps"] >= 120000 and data["finished"]
@@ -50,7 +51,9 @@ def test_writes_results_checkpoints_and_tensorboard(tmp_path):
         if "eval/strategy" in accumulator.Tags()["images"]:
             images += len(accumulator.Images("eval/strategy"))
     assert {"losses/td_loss", "charts/epsilon", "charts/SPS", "charts/q_start",
-            "eval/certified_probability", "eval/wrong_states", "eval/worst_gap"} <= tags
+            "eval/certified_probability", "eval/wrong_states", "eval/worst_gap",
+            "eval/mixed_certified_probability/tolerance_0.001"} <= tags
+    assert all(0 <= h["mixed_certified_probability"]["0.001"] <= 1 for h in data["history"])
     assert images == len(data["history"])  # every evaluation, the final one included
 
 
