@@ -13,10 +13,12 @@ Then ``gradient_steps`` minibatches regress
                                                 argmin_a' Q(s', a') at environment states
 
 (double Q-learning: the online network picks a*, the target network values it; without
-``double_q`` the target network does both; with ``action_gap`` β > 0 the target also subtracts
-``β · (V_target(s) − Q_target(s, a))``, advantage learning), with the squared or Huber loss,
-gradient clipping and Adam (step size annealed linearly); the target network follows the
-online one by Polyak averaging (``target_tau`` < 1) or hard copies every
+``double_q`` the target network does both; a transition whose greedy run came back to its own
+start state bootstraps ``Q_target(s, a)`` instead, ``consistent``; the bootstrapped value is
+clipped into the value range, ``clamp_targets``; with ``action_gap`` β > 0 the target also
+subtracts ``β · (V_target(s) − Q_target(s, a))``, advantage learning), with the squared or Huber
+loss, gradient clipping and Adam (step size annealed linearly, by default to 0); the target
+network follows the online one by Polyak averaging (``target_tau`` < 1) or hard copies every
 ``target_update_every`` gradient steps (``target_tau`` = 1).
 
 Rewards are multiplied by one global ``reward_scale`` (default ``1 / max reward`` = ``1/(1-γ_B)``,
