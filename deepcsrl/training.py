@@ -353,13 +353,27 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
             writer.add_image("eval/strategy", matplotlib.image.imread(figure)[..., :3],
                              result["env_steps"], dataformats="HWC")
 
+    def record(result: dict, current, save_best: bool = True) -> None:
+        """An evaluation enters ``history``; the best one so far also ``best`` and
+        ``best_checkpoint.pt``."""
+        nonlocal best
+        history.append({"env_steps": result["env_steps"],
+                        "certified_probability": result["start"],
+                        "certified_grid_mean": result["grid_mean"],
+                        "wrong_states": result["wrong_states"], "worst_gap": result["worst_gap"],
+                        "mixed_certified_probability": result["mixed"]})
+        if save_best and result["start"] > best["certified_probability"]:
+            best = {"certified_probability": result["start"], "env_steps": result["env_steps"],
+                    "certified_grid_mean": result["grid_mean"]}
+            _save_checkpoint(best_path, current, env, checkpoint_extra())
+
     def checkpoint_extra() -> dict:
         return {"agent": cfg.agent.name, "identity": run_identity(cfg), "best": best,
                 "next_eval": next_eval, "history": history, "hydra_files": hydra_files,
                 "learning_seconds": learning_seconds + time.perf_counter() - learning_started}
 
     def on_iteration(current, stats: dict) -> bool:
-        nonlocal next_eval, best, diverged
+        nonlocal next_eval, diverged
         now = time.perf_counter()
         sps = (current.env_steps - last["steps"]) / max(now - last["time"], 1e-9)
         last.update(time=now, steps=current.env_steps)
@@ -380,11 +394,7 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
         if step >= next_eval:
             result = evaluate(current)
             latest["certified"] = result["start"]
-            history.append({"env_steps": step, "certified_probability": result["start"],
-                            "certified_grid_mean": result["grid_mean"],
-                            "wrong_states": result["wrong_states"],
-                            "worst_gap": result["worst_gap"],
-                            "mixed_certified_probability": result["mixed"]})
+            record(result, current)
             writer.add_scalar("eval/certified_probability", result["start"], step)
             writer.add_scalar("eval/certified_grid_mean", result["grid_mean"], step)
             writer.add_scalar("eval/wrong_states", result["wrong_states"], step)
@@ -392,10 +402,6 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
             for tau, value in result["mixed"].items():
                 writer.add_scalar(f"eval/mixed_certified_probability/tolerance_{tau}", value,
                                   step)
-            if result["start"] > best["certified_probability"]:
-                best = {"certified_probability": result["start"], "env_steps": step,
-                        "certified_grid_mean": result["grid_mean"]}
-                _save_checkpoint(best_path, current, env, checkpoint_extra())
             writer.add_scalar("eval/best_certified_probability", best["certified_probability"],
                               step)
             if cfg.train.figure_every_eval:
@@ -429,15 +435,7 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
     seconds = learning_seconds + time.perf_counter() - learning_started
     final = evaluate(learner)
     if not history or history[-1]["env_steps"] != learner.env_steps:  # the final strategy counts
-        history.append({"env_steps": learner.env_steps,
-                        "certified_probability": final["start"],
-                        "certified_grid_mean": final["grid_mean"],
-                        "wrong_states": final["wrong_states"], "worst_gap": final["worst_gap"],
-                        "mixed_certified_probability": final["mixed"]})
-        if final["start"] > best["certified_probability"] and diverged is None:
-            best = {"certified_probability": final["start"], "env_steps": learner.env_steps,
-                    "certified_grid_mean": final["grid_mean"]}
-            _save_checkpoint(best_path, learner, env, checkpoint_extra())
+        record(final, learner, save_best=diverged is None)
     result = {
         "agent": cfg.agent.name,
         "configured_discounts_optimal": configured_discounts_check(
