@@ -8,8 +8,8 @@ from __future__ import annotations
 import math
 import typing
 
-Range = tuple[float | None, float | None, str]
-"""``(low, high, kind)``; ``kind`` is ``"[]"``, ``"[)"``, ``"(]"`` or ``"()"``; None: unbounded."""
+# A range is ``(low, high, kind)``; ``kind`` is ``"[]"``, ``"[)"``, ``"(]"`` or ``"()"``; a None
+# bound is unbounded. A config dataclass declares ``RANGES: {field: range}``.
 
 
 def _describe(low, high, kind: str) -> str:
@@ -29,6 +29,16 @@ def check_range(name: str, value, low=None, high=None, kind: str = "[]") -> None
         ok = value < high if kind[1] == ")" else value <= high
     if not ok:
         raise ValueError(f"{name} must be {_describe(low, high, kind)}, got {value!r}")
+
+
+def check_ranges(values, ranges: dict, prefix: str = "") -> None:
+    """:func:`check_range` for every field of ``ranges`` present in ``values`` (a dict or a
+    dataclass instance) and not None; messages name ``PREFIX.FIELD`` (or ``FIELD``)."""
+    get = values.get if isinstance(values, dict) else (lambda key: getattr(values, key, None))
+    for key, bounds in ranges.items():
+        value = get(key)
+        if value is not None:
+            check_range(f"{prefix}.{key}" if prefix else key, value, *bounds)
 
 
 def coerce(name: str, value, annotation):
@@ -63,8 +73,5 @@ def build_config(config_type, values: dict, prefix: str):
     the option as ``PREFIX.FIELD``."""
     hints = typing.get_type_hints(config_type)
     kwargs = {key: coerce(f"{prefix}.{key}", value, hints[key]) for key, value in values.items()}
-    ranges = getattr(config_type, "RANGES", {})
-    for key, value in kwargs.items():
-        if key in ranges and value is not None:
-            check_range(f"{prefix}.{key}", value, *ranges[key])
+    check_ranges(kwargs, getattr(config_type, "RANGES", {}), prefix)  # named PREFIX.FIELD
     return config_type(**kwargs)  # its own checks of options together

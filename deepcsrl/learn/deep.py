@@ -53,7 +53,7 @@ from deepcsrl.learn.rollout import (
     tolerance_strategy,
 )
 from deepcsrl.learn.timing import PhaseTimer, untimed
-from deepcsrl.options import check_range
+from deepcsrl.options import check_ranges
 
 LOSSES = ("huber", "mse")
 
@@ -129,9 +129,7 @@ class DeepConfig:
     def __post_init__(self) -> None:
         if self.loss not in LOSSES:
             raise ValueError(f"loss={self.loss!r} is not one of {LOSSES}")
-        for name, bounds in self.RANGES.items():
-            if getattr(self, name) is not None:
-                check_range(name, getattr(self, name), *bounds)
+        check_ranges(self, self.RANGES)
 
 
 class DeepLearner:

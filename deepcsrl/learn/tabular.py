@@ -37,7 +37,7 @@ from deepcsrl.learn.rollout import (
     state_values,
     tolerance_strategy,
 )
-from deepcsrl.options import check_range
+from deepcsrl.options import check_ranges
 
 
 @dataclass
@@ -80,8 +80,7 @@ class TabularConfig:
     """Allowed values, checked by :func:`deepcsrl.options.build_config` and here."""
 
     def __post_init__(self) -> None:
-        for name, bounds in self.RANGES.items():
-            check_range(name, getattr(self, name), *bounds)
+        check_ranges(self, self.RANGES)
         if self.action_gap > 0 and self.lam > 0:
             raise ValueError("action_gap > 0 needs one-step targets (lam=0)")
         if self.relabel and self.lam > 0:
