@@ -54,7 +54,7 @@ from deepcsrl.io import write_atomic, write_json
 from deepcsrl.learn.deep import DeepConfig, DeepLearner, train_deep
 from deepcsrl.learn.networks import grid_game_features, one_hot_game_features
 from deepcsrl.learn.tabular import TabularConfig, TabularLearner, train_tabular
-from deepcsrl.options import build_config, check_range, coerce
+from deepcsrl.options import build_config, check_range, check_ranges, coerce
 from deepcsrl.product import build_product
 
 log = logging.getLogger(__name__)
@@ -98,18 +98,19 @@ TRAIN_TYPES = {"seed": int, "train.eval_every": int, "train.log_every": int,
 def check_train_options(cfg: DictConfig) -> None:
     """Every option of the train command outside ``agent``: types, ranges, device, tolerances."""
     try:
-        for key, annotation in TRAIN_TYPES.items():
-            value = coerce(key, OmegaConf.select(cfg, key), annotation)
-            if key in TRAIN_RANGES and value is not None:
-                check_range(key, value, *TRAIN_RANGES[key])
+        values = {key: coerce(key, OmegaConf.select(cfg, key), annotation)
+                  for key, annotation in TRAIN_TYPES.items()}
+        check_ranges(values, TRAIN_RANGES)
         for tau in cfg.train.report_tolerances:
             check_range("train.report_tolerances", coerce("train.report_tolerances", tau, float),
                         0, 1, "()")
-        torch.device(cfg.device)
-    except (ValueError, RuntimeError) as error:
-        if "device" in str(error).lower() and "must be" not in str(error):
-            error = f"device={cfg.device!r} is not a torch device (use cpu or cuda)"
+    except ValueError as error:
         raise ConfigError(str(error)) from None
+    try:
+        torch.device(cfg.device)
+    except RuntimeError:
+        raise ConfigError(f"device={cfg.device!r} is not a torch device (use cpu or cuda)"
+                          ) from None
 
 
 def _new_learner(cfg: DictConfig, config, env: BatchedProductEnv, setup):
