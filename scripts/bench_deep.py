@@ -12,11 +12,11 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import time
-from pathlib import Path
 
 import torch
 from hydra import compose, initialize_config_dir
 
+from deepcsrl.configs import CONFIG_DIR
 from deepcsrl.envs import BatchedProductEnv
 from deepcsrl.experiment import build_setup
 from deepcsrl.learn.deep import DeepLearner, train_deep
@@ -25,7 +25,7 @@ from deepcsrl.learn.timing import PhaseTimer
 from deepcsrl.product import build_product
 from deepcsrl.training import _agent_config
 
-CONFIGS = str(Path(__file__).resolve().parents[1] / "configs")
+CONFIGS = str(CONFIG_DIR)
 
 
 def bench(case: str, steps: int, device: str) -> None:

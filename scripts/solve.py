@@ -1,23 +1,9 @@
 """Solve an experiment exactly: python scripts/solve.py +exp=robust (or adversary, adversary20).
 
-Prints sizes, times, the value at the start and the certified interval; writes solution.json and
-strategy.png into the Hydra run directory (move it with hydra.run.dir=DIR).
+The checkout's entry point of ``deepcsrl-solve`` (see :mod:`deepcsrl.commands.solve`).
 """
 
-import hydra
-from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
-
-from deepcsrl.experiment import describe_solution, run_or_exit, solve
-
-
-@hydra.main(version_base=None, config_path="../configs", config_name="config")
-def main(cfg: DictConfig) -> None:
-    out_dir = HydraConfig.get().runtime.output_dir
-    summary = run_or_exit("solve.py", solve, cfg, out_dir)
-    print(describe_solution(summary))
-    print(f"wrote {out_dir}/solution.json and {out_dir}/strategy.png")
-
+from deepcsrl.commands.solve import main
 
 if __name__ == "__main__":
     main()

@@ -10,6 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_train_command import ROOT
 
+from deepcsrl.configs import CONFIG_DIR
 from deepcsrl.experiment import ConfigError, build_grid_game
 from deepcsrl.learn.deep import DeepConfig
 from deepcsrl.learn.tabular import TabularConfig
@@ -35,7 +36,7 @@ TABLE = [
 
 
 def compose_train(overrides):
-    with initialize_config_dir(config_dir=str(ROOT / "configs"), version_base=None):
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
         return compose("config", overrides=["+exp=robust", *overrides])
 
 

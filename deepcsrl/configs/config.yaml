@@ -4,6 +4,7 @@ defaults:
   - game: robust
   - spec: phi1
   - agent: deep         # or agent=tabular (the paper's Algorithm 1)
+  - optional agent_game: ${agent}_${game}  # an agent's own settings for a game, if it has any
   - _self_
 
 seed: 0
@@ -37,6 +38,8 @@ train:
   eval_every: ${agent.eval_every}  # env steps between certifications of the greedy strategy
                               # (each agent's own default: tabular 5e7, deep 2e6)
   log_every: 100              # iterations (of num_envs steps) between TensorBoard scalars
+  progress_every_s: 30        # seconds between progress lines when stderr is not a terminal
+                              # (on a terminal: a progress bar)
   checkpoint_every_s: 180     # seconds between checkpoints (also written at the end)
   resume: false               # continue from the run dir's checkpoint.pt
   overwrite: false            # start afresh in a run dir that already holds a run's results
@@ -50,5 +53,8 @@ train:
 hydra:
   run:
     dir: outputs/${hydra:job.name}/${now:%Y-%m-%d_%H-%M-%S.%f}  # unique: microseconds
+  sweep:  # -m (multirun): one subdir per run, each with its own results and tensorboard/
+    dir: outputs/${hydra:job.name}/multirun/${now:%Y-%m-%d_%H-%M-%S.%f}
+    subdir: ${hydra.job.num}
   job:
     chdir: false

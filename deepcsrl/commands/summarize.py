@@ -1,0 +1,120 @@
+"""``deepcsrl-summarize DIR...`` (``python scripts/summarize.py`` in a checkout): one table and
+one figure for every run below the given directories, e.g. a sweep's.
+
+    deepcsrl-summarize outputs/train/multirun/2026-12-16_10-00-00.000000
+    deepcsrl-summarize runs/a runs/b --out report/
+
+Finds every ``train_result.json`` below ``DIR...`` and writes into ``--out`` (default: the first
+DIR) ``summary.md`` and ``summary.csv`` — one row per run: its overrides, seed, final and best
+certified probability at the start, the optimum, grid mean against the optimum's, env steps, wall
+seconds and SPS — and ``curves.png``: certified probability at the start against env steps and
+wall time, runs grouped by their overrides without the seed (mean and spread over seeds), each
+group's certified optimum as a dashed line. A run's overrides come from its ``.hydra/
+overrides.yaml``. Exit status 2 when no run is found.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+COLUMNS = ("run", "overrides", "seed", "final", "best", "optimum", "grid_ratio", "env_steps",
+           "wall_s", "sps", "finished")
+
+
+def find_runs(directories: list[Path]) -> list[tuple[Path, dict]]:
+    """``(run dir, train_result.json)`` of every run below ``directories``, sorted by path."""
+    found = sorted({path.resolve() for d in directories for path in d.rglob("train_result.json")})
+    return [(path.parent, json.loads(path.read_text())) for path in found]
+
+
+def run_overrides(run_dir: Path) -> list[str]:
+    """The command-line overrides the run was started with (Hydra's ``overrides.yaml``)."""
+    path = run_dir / ".hydra" / "overrides.yaml"
+    return [str(o) for o in OmegaConf.load(path)] if path.is_file() else []
+
+
+def row(run_dir: Path, result: dict, root: Path) -> dict:
+    overrides = [o for o in run_overrides(run_dir) if not o.lstrip("+~").startswith("seed=")]
+    grid = result["grid"]
+    ratio = (grid["certified_mean"] / grid["optimum_mean"]
+             if grid.get("certified_mean") is not None and grid.get("optimum_mean") else None)
+    wall = result["seconds"] + result.get("startup_seconds", 0.0)
+    try:
+        name = str(run_dir.relative_to(root))
+    except ValueError:
+        name = str(run_dir)
+    return {"run": name, "overrides": " ".join(overrides), "seed": result["config"]["seed"],
+            "final": result["start"]["certified_probability"],
+            "best": result["best"]["certified_probability"],
+            "optimum": result["start"]["optimum_lower"], "grid_ratio": ratio,
+            "env_steps": result["env_steps"], "wall_s": wall, "sps": result["sps"],
+            "finished": result["finished"]}
+
+
+def _cell(value) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:,.0f}" if abs(value) >= 100 else f"{value:.4f}"
+    if isinstance(value, int):
+        return f"{value:,}"
+    return str(value) or "(defaults)"
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
+def write_table(rows: list[dict], out: Path) -> None:
+    with (out / "summary.csv").open("w", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=COLUMNS)
+        writer.writeheader()
+        writer.writerows(rows)
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    lines += ["| " + " | ".join(_cell(r[c]) for c in COLUMNS) + " |" for r in rows]
+    (out / "summary.md").write_text("\n".join(lines) + "\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    from deepcsrl.viz import plot_sweep_curves
+
+    parser = argparse.ArgumentParser(prog="deepcsrl-summarize",
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument("directories", nargs="+", type=Path, metavar="DIR")
+    parser.add_argument("--out", type=Path, help="where the table and figure go "
+                        "(default: the first DIR)")
+    args = parser.parse_args(argv)
+    missing = [str(d) for d in args.directories if not d.is_dir()]
+    if missing:
+        print(f"deepcsrl-summarize: not a directory: {missing[0]}", file=sys.stderr)
+        return 2
+    runs = find_runs(args.directories)
+    if not runs:
+        where = " ".join(map(str, args.directories))
+        print(f"deepcsrl-summarize: no train_result.json below {where}", file=sys.stderr)
+        return 2
+    out = args.out or args.directories[0]
+    out.mkdir(parents=True, exist_ok=True)
+    root = args.directories[0].resolve()
+    rows = [row(run_dir, result, root) for run_dir, result in runs]
+    write_table(rows, out)
+    groups: dict[str, list[dict]] = {}
+    for r, (_, result) in zip(rows, runs):
+        groups.setdefault(r["overrides"] or "(defaults)", []).append(result)
+    plot_sweep_curves(groups, out / "curves.png")
+    print((out / "summary.md").read_text(), end="")
+    print(f"wrote {out}/summary.md, summary.csv, curves.png ({_count(len(rows), 'run')}, "
+          f"{_count(len(groups), 'configuration')})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
