@@ -7,13 +7,15 @@ Files in the run directory:
   ``charts/learning_rate`` and ``charts/gradient_steps`` (deep), ``charts/SPS``,
   ``charts/q_start``, ``eval/certified_probability`` (at the start state),
   ``eval/best_certified_probability``, ``eval/certified_grid_mean``, ``eval/wrong_states`` and
-  ``eval/worst_gap`` (the greedy strategy against the exact discounted game),
+  ``eval/worst_gap`` (the greedy strategy against the exact discounted game), ``eval/seconds``
+  (the certification's wall time),
   ``eval/mixed_certified_probability/tolerance_τ``, the strategy figure at every evaluation, and
   the hyper-parameters.
 * ``checkpoint.pt`` (latest, atomic: learner state, env state, generators, history) and
   ``best_checkpoint.pt`` (best certified at the start).
 
-* ``train_result.json`` and ``strategy.png`` at the end.
+* ``curve.png`` (certified probability at every evaluation so far) and ``strategy.png`` (the
+  latest evaluated strategy), ``train_result.json`` at the end.
 
 The agents (``AGENTS``) share this loop: each has a config dataclass and a training function
 that calls back every ``train.log_every`` iterations and checks a stop flag after every
@@ -29,7 +31,6 @@ from __future__ import annotations
 import contextlib
 import logging
 import signal
-import sys
 import threading
 import time
 from dataclasses import asdict
@@ -56,6 +57,7 @@ from deepcsrl.learn.networks import grid_game_features, one_hot_game_features
 from deepcsrl.learn.tabular import TabularConfig, TabularLearner, train_tabular
 from deepcsrl.options import build_config, check_range, check_ranges, coerce
 from deepcsrl.product import build_product
+from deepcsrl.run.progress import Progress
 
 log = logging.getLogger(__name__)
 
@@ -86,10 +88,12 @@ def _agent_config(agent: DictConfig):
 
 TRAIN_RANGES = {"train.eval_every": (1, None, "[]"), "train.log_every": (1, None, "[]"),
                 "train.checkpoint_every_s": (0, None, "()"), "train.tolerance": (0, 1, "[)"),
+                "train.progress_every_s": (0, None, "()"),
                 "train.stop_after_steps": (1, None, "[]"), "threads": (1, None, "[]")}
 """Allowed values of the train command's own options (None allowed where it is a default)."""
 TRAIN_TYPES = {"seed": int, "train.eval_every": int, "train.log_every": int,
                "train.checkpoint_every_s": float, "train.tolerance": float,
+               "train.progress_every_s": float,
                "train.stop_after_steps": int | None, "threads": int | None,
                "train.resume": bool, "train.overwrite": bool, "train.figure_every_eval": bool,
                "device": str}
@@ -268,7 +272,7 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
     """Run the configured experiment's learner; returns what ``train_result.json`` holds."""
     from torch.utils.tensorboard import SummaryWriter
 
-    from deepcsrl.viz import plot_grid_strategy
+    from deepcsrl.viz import plot_grid_strategy, plot_run_curve
 
     out_dir = Path(out_dir)
     started = time.perf_counter()
@@ -354,6 +358,12 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
             writer.add_image("eval/strategy", matplotlib.image.imread(figure)[..., :3],
                              result["env_steps"], dataformats="HWC")
 
+    def draw_curve() -> None:
+        """``curve.png``: the certified probabilities of every evaluation so far."""
+        plot_run_curve(history, float(bounds.lower[bounds.product.start]),
+                       _grid_mean(optimum_grid), out_dir / "curve.png",
+                       title=f"{cfg.agent.name}, seed {cfg.seed}")
+
     def record(result: dict, current, save_best: bool = True) -> None:
         """An evaluation enters ``history``; the best one so far also ``best`` and
         ``best_checkpoint.pt``."""
@@ -393,7 +403,14 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
                         f"likely too large; {checkpoint_path} keeps the last good state")
             return False
         if step >= next_eval:
+            evaluation_started = time.perf_counter()
             result = evaluate(current)
+            evaluation_seconds = time.perf_counter() - evaluation_started
+            writer.add_scalar("eval/seconds", evaluation_seconds, step)
+            log.info("evaluation at %s env steps: certified %.4f at the start (optimum %.4f), "
+                     "grid mean %.4f, %d wrong states (%.1f s)", f"{step:,}", result["start"],
+                     float(bounds.lower[bounds.product.start]), result["grid_mean"],
+                     result["wrong_states"], evaluation_seconds)
             latest["certified"] = result["start"]
             record(result, current)
             writer.add_scalar("eval/certified_probability", result["start"], step)
@@ -407,11 +424,11 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
                               step)
             if cfg.train.figure_every_eval:
                 draw_strategy(result, to_tensorboard=True)
+            draw_curve()
             while next_eval <= step:  # one evaluation per callback, never falling behind
                 next_eval += int(cfg.train.eval_every)
-        print(f"\r{step:>14,d} steps  {sps:>12,.0f} SPS  ε={stats['epsilon']:.3f}  "
-              f"q_start={q_value:.4f}  certified={latest['certified']:.4f}", end="",
-              file=sys.stderr, flush=True)
+        progress.update(step, SPS=sps, epsilon=stats["epsilon"], q_start=q_value,
+                        certified=latest["certified"], best=max(best["certified_probability"], 0))
         if now - last["checkpoint"] >= float(cfg.train.checkpoint_every_s):
             _save_checkpoint(checkpoint_path, current, env, checkpoint_extra())
             last["checkpoint"] = now
@@ -421,10 +438,14 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
     stop = StopRequest()
     startup_seconds = time.perf_counter() - started
     learning_started = time.perf_counter()
+    progress = Progress(config.total_steps, learner.env_steps,
+                        every_s=float(cfg.train.progress_every_s))
     with stop.installed():
-        train_agent(env, config, learner, on_iteration, log_every=int(cfg.train.log_every),
-                    stop=lambda: bool(stop))
-    print(file=sys.stderr)
+        try:
+            train_agent(env, config, learner, on_iteration, log_every=int(cfg.train.log_every),
+                        stop=lambda: bool(stop))
+        finally:
+            progress.close()
     interrupted = bool(stop)
     if interrupted:
         log.warning("interrupted at %d env steps: saving the checkpoint, certifying the "
@@ -467,6 +488,7 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
     }
     write_json(out_dir / "train_result.json", _finite_or_none(result))
     draw_strategy(final, to_tensorboard=bool(cfg.train.figure_every_eval))
+    draw_curve()
     hparams = {f"agent.{k}": ("null" if v is None else v) for k, v in asdict(config).items()}
     hparams.update({"seed": int(cfg.seed), **{f"discounts.{k}": v
                                                for k, v in result["discounts"].items()}})
