@@ -21,6 +21,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from deepcsrl.envs.play import SinglePlay
 from deepcsrl.games.game import StochasticGame
 from deepcsrl.product import Discounts, ProductGame, build_product
 
@@ -51,52 +52,40 @@ class ProductGameEnv(gym.Env):
             "action_mask": spaces.MultiBinary(p.num_actions),
         })
         self.action_space = spaces.Discrete(p.num_actions)
-        self._starts = np.flatnonzero(~p.is_dummy)
-        self._cumulative = np.cumsum(p.probabilities, axis=2)
-        self._state = p.start
-        self._elapsed = 0
+        self._play = SinglePlay(p)
 
     def _observation(self) -> dict:
-        p, s = self.product, self._state
-        return {
-            "state": np.array([p.game_state[s], p.dra_state[s], p.copy[s], p.owner[s]],
-                              dtype=np.int64),
-            "action_mask": p.action_mask[s].astype(np.int8),
-        }
+        s = self._play.state
+        return {"state": np.append(self._play.features(), self.product.owner[s]),
+                "action_mask": self.product.action_mask[s].astype(np.int8)}
 
     def _info(self, **extra) -> dict:
-        return {"product_state": int(self._state),
-                "action_mask": self.product.action_mask[self._state].copy(), **extra}
+        s = self._play.state
+        return {"product_state": s, "action_mask": self.product.action_mask[s].copy(), **extra}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        random_start = (options or {}).get("random_start", self.random_start)
-        self._state = int(self.np_random.choice(self._starts)) if random_start \
-            else self.product.start
-        self._elapsed = 0
+        self._play.reset(self.np_random, (options or {}).get("random_start", self.random_start))
         return self._observation(), self._info()
 
     def step(self, action):
-        p, s = self.product, self._state
         action = int(action)
-        invalid = not (0 <= action < p.num_actions and p.action_mask[s, action])
+        invalid = not self._play.is_available(action)
         if invalid:
-            action = int(np.flatnonzero(p.action_mask[s])[0])
-        reward, discount = p.reward_discount(s, action)
-        column = int(np.searchsorted(self._cumulative[s, action], self.np_random.random(),
-                                     side="right"))
-        column = min(column, p.successors.shape[2] - 1)
-        while p.probabilities[s, action, column] == 0:  # round-off past the last successor
-            column -= 1
-        self._state = int(p.successors[s, action, column])
-        self._elapsed += 1
-        truncated = self._elapsed >= self.max_steps
-        info = self._info(discount=float(discount), invalid_action=invalid)
-        return self._observation(), float(reward), False, truncated, info
+            action = int(np.flatnonzero(self.product.action_mask[self._play.state])[0])
+        reward, discount = self._play.step(action, self.np_random)
+        truncated = self._play.elapsed >= self.max_steps
+        info = self._info(discount=discount, invalid_action=invalid)
+        return self._observation(), reward, False, truncated, info
+
+    def action_masks(self) -> np.ndarray:
+        """The current state's available actions, ``bool [A*]`` (sb3-contrib's MaskablePPO
+        convention; the same mask is in the observation and ``info``)."""
+        return self.product.action_mask[self._play.state].copy()
 
     def render(self):
         if self.render_mode == "ansi":
-            return self.product.describe(self._state)
+            return self.product.describe(self._play.state)
         return None
 
 
