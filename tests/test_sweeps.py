@@ -1,0 +1,58 @@
+"""A Hydra multirun on the joblib launcher gives one run dir per job; summarize collects them
+into a table (Markdown and CSV) and a figure; the shipped SLURM launcher config composes."""
+
+import csv
+import subprocess
+import sys
+
+import pytest
+from hydra import compose, initialize_config_dir
+from test_train_command import ROOT
+
+from deepcsrl.commands.summarize import main as summarize
+from deepcsrl.configs import CONFIG_DIR
+
+pytest.importorskip("hydra_plugins.hydra_joblib_launcher")
+
+
+def test_joblib_sweep_then_summarize(tmp_path):
+    sweep = tmp_path / "sweep"
+    result = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "train.py"), "-m", "hydra/launcher=joblib",
+         "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={sweep}", "seed=0,1", "+exp=robust",
+         "agent=tabular", "agent.total_steps=2000000", "agent.eval_every=1000000",
+         "agent.num_envs=1024"],
+        capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    runs = sorted(p.parent.name for p in sweep.glob("*/train_result.json"))
+    assert runs == ["0", "1"]  # one run dir per job, each with its own results ...
+    assert all((sweep / run / "tensorboard").is_dir() for run in runs)  # ... and TensorBoard
+
+    assert summarize([str(sweep)]) == 0
+    with (sweep / "summary.csv").open() as file:
+        rows = list(csv.DictReader(file))
+    assert sorted(r["seed"] for r in rows) == ["0", "1"]
+    assert all(r["overrides"] == "+exp=robust agent=tabular agent.total_steps=2000000 "
+               "agent.eval_every=1000000 agent.num_envs=1024" for r in rows)
+    assert all(float(r["optimum"]) == 1.0 and int(r["env_steps"]) >= 2_000_000 for r in rows)
+    table = (sweep / "summary.md").read_text().splitlines()
+    assert len(table) == 2 + 2 and table[0].startswith("| run | overrides | seed | final")
+    assert (sweep / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (sweep / "curves.png").stat().st_size > 10_000
+
+
+def test_summarize_refuses_a_directory_without_runs(tmp_path, capsys):
+    assert summarize([str(tmp_path)]) == 2
+    assert "no train_result.json below" in capsys.readouterr().err
+    assert summarize([str(tmp_path / "missing")]) == 2
+    assert "not a directory" in capsys.readouterr().err
+
+
+def test_the_shipped_slurm_launcher_config_composes():
+    pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
+        cfg = compose("config", overrides=["hydra/launcher=slurm", "+exp=adversary"],
+                      return_hydra_config=True)
+    launcher = cfg.hydra.launcher
+    assert launcher._target_.endswith("SlurmLauncher")
+    assert (launcher.cpus_per_task, launcher.max_num_timeout) == (2, 0)
