@@ -1,5 +1,6 @@
-"""Everything built from a Hydra config: the game, the automaton, the product; and the solve
-command's work (exact optimum, certified bounds, ``solution.json``, ``strategy.png``).
+"""Everything built from a Hydra config: the game, the automaton, the discounts, the optimum's
+bounds; and the tables both commands report (values per grid cell, whether the configured
+discounts' strategy is optimal).
 
 Core packages never import this module.
 """
@@ -9,7 +10,6 @@ from __future__ import annotations
 import logging
 import shutil
 import sys
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,10 +17,9 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from deepcsrl.errors import DeepCSRLError
-from deepcsrl.exact import certified_probability, optimum_bounds
+from deepcsrl.exact import OptimumBounds, optimum_bounds
 from deepcsrl.games import GridGame, adversary_family_map, adversary_game, load_map, robust_game
 from deepcsrl.games.grid import OBSTACLE
-from deepcsrl.io import write_json
 from deepcsrl.logic import Translation, translate_with_candidates
 from deepcsrl.product import Discounts, ProductGame
 
@@ -155,102 +154,9 @@ def configured_discounts_check(grid: GridGame, bounds, tolerance: float) -> dict
             "max_gap": gap, "max_grid_gap": float(grid_gap)}
 
 
-def solve(cfg: DictConfig, out_dir: str | Path) -> dict:
-    """Solve the configured experiment exactly; write ``solution.json`` and ``strategy.png``.
-
-    Returns the summary that was written.
-    """
-    from deepcsrl.viz import plot_grid_strategy  # matplotlib only where pictures are made
-
-    started = time.perf_counter()
-    out_dir = Path(out_dir)
-    setup = build_setup(cfg)
-    built = time.perf_counter()
-    bounds = optimum_bounds(setup.game, setup.automaton, discount_schedule(cfg),
-                            max_states=setup.max_product_states,
-                            tolerance=float(cfg.solve.tolerance))
-    product = bounds.product
-    first = bounds.attempts[0]
-    # which strategy to show: the one of the first attempt that certified, else the last
-    shown = next((a for a in bounds.attempts if a.gap <= float(cfg.solve.tolerance)),
-                 bounds.attempts[-1])
-    start = product.start
-    summary = {
-        "experiment": {"game": OmegaConf.to_container(cfg.game), "formula": str(cfg.spec.formula)},
-        "automaton": {
-            "states": setup.automaton.num_states,
-            "pairs": setup.automaton.num_pairs,
-            "chosen": setup.translation.chosen,
-            "candidates": [{"name": c.name, "states": getattr(c.automaton, "num_states", None),
-                            "pairs": getattr(c.automaton, "num_pairs", None), "error": c.error}
-                           for c in setup.translation.candidates],
-        },
-        "game": {"states": setup.game.num_states},
-        "product": {"states": product.num_states, "actions": product.num_actions},
-        "seconds": time.perf_counter() - started,
-        "seconds_build": built - started,
-        "discounts": dict(zip(("gamma_c", "gamma_b", "gamma"), setup.discounts.as_tuple())),
-        "attempts": [
-            {"discounts": list(a.discounts.as_tuple()), "gap": a.gap, "seconds": a.seconds,
-             "linear_solves": a.solution.iterations, "residual": a.solution.residual,
-             "start_discounted_value": float(a.solution.values[start]),
-             "start_certified": float(a.lower[start])}
-            for a in bounds.attempts
-        ],
-        "certified_by": list(bounds.certified_by.as_tuple()) if bounds.certified_by else None,
-        "exact": bounds.exact,
-        "gap": bounds.gap,
-        "configured_discounts_optimal": configured_discounts_check(
-            setup.grid, bounds, float(cfg.solve.tolerance)),
-        "start": {
-            "state": product.describe(start),
-            "discounted_value": float(first.solution.values[start]),
-            "certified_lower": float(bounds.lower[start]),
-            "certified_upper": float(bounds.upper[start]),
-        },
-        "grid": {
-            "rows": setup.grid.map.rows,
-            "cols": setup.grid.map.cols,
-            "certified_lower": grid_table(setup.grid, product, bounds.lower),
-            "certified_upper": grid_table(setup.grid, product, bounds.upper),
-        },
-    }
-    write_json(out_dir / "solution.json", summary)
-    values = certified_probability(product, shown.solution.strategy)
-    panels = plot_grid_strategy(
-        setup.grid, product, shown.solution.strategy, values, out_dir / "strategy.png",
-        title=f"{cfg.spec.formula}\ncertified optimum at start: {bounds.lower[start]:.4f}")
-    summary["strategy_panels"] = [list(p) for p in panels]
-    log.info("wrote %s", out_dir / "solution.json")
-    return summary
-
-
-def describe_solution(summary: dict) -> str:
-    """A readable summary of ``solve``'s result for the terminal."""
-    s = summary
-    lines = [
-        f"formula      {s['experiment']['formula']}",
-        f"automaton    {s['automaton']['states']} states, {s['automaton']['pairs']} pairs "
-        f"({s['automaton']['chosen']}; candidates: " + ", ".join(
-            f"{c['name']} {c['states']}x{c['pairs']}" if c["states"] else f"{c['name']} failed"
-            for c in s["automaton"]["candidates"]) + ")",
-        f"game         {s['game']['states']} states",
-        f"product      {s['product']['states']} states, {s['product']['actions']} actions",
-    ]
-    for a in s["attempts"]:
-        lines.append(f"discounts    (γ_C, γ_B, γ) = {tuple(a['discounts'])}: "
-                     f"{a['linear_solves']} linear solves, {a['seconds']:.2f} s, "
-                     f"bounds gap {a['gap']:.2e}, start value {a['start_discounted_value']:.6f}, "
-                     f"certified {a['start_certified']:.6f}")
-    st = s["start"]
-    lines.append(f"start        {st['state']}")
-    lines.append(f"optimum      [{st['certified_lower']:.9f}, {st['certified_upper']:.9f}]"
-                 + ("  exact at every state" if s["exact"] else f"  (max gap {s['gap']:.2e})"))
-    if s["certified_by"]:
-        lines.append(f"certified by (γ_C, γ_B, γ) = {tuple(s['certified_by'])}")
-    check = s["configured_discounts_optimal"]
-    lines.append(f"configured discounts' strategy optimal: at start {check['at_start']}, "
-                 f"on the grid {check['on_grid']} (max gap {check['max_grid_gap']:.2e}), "
-                 f"everywhere {check['everywhere']} (max gap {check['max_gap']:.2e})")
-    lines.append(f"seconds      {s['seconds']:.2f}")
-    return "\n".join(lines)
+def optimum(cfg: DictConfig, setup: Setup) -> OptimumBounds:
+    """Certified bounds on the optimum of the configured experiment (``solve.*`` options): the
+    configured discounts first, then each tighter setting, until the bounds meet."""
+    return optimum_bounds(setup.game, setup.automaton, discount_schedule(cfg),
+                          max_states=setup.max_product_states,
+                          tolerance=float(cfg.solve.tolerance))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from collections.abc import Callable
@@ -37,3 +38,15 @@ def write_json(path: str | os.PathLike, data) -> Path:
             file.write("\n")
 
     return write_atomic(path, dump)
+
+
+def finite_or_none(value):
+    """JSON has no nan/inf: non-finite numbers (a diverged run's values) become null, in nested
+    dicts, lists and tuples too."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: finite_or_none(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [finite_or_none(v) for v in value]
+    return value

@@ -23,7 +23,7 @@ from deepcsrl.learn.deep import DeepLearner, train_deep
 from deepcsrl.learn.networks import one_hot_game_features
 from deepcsrl.learn.timing import PhaseTimer
 from deepcsrl.product import build_product
-from deepcsrl.training import _agent_config
+from deepcsrl.run.config import agent_config
 
 CONFIGS = str(CONFIG_DIR)
 
@@ -31,7 +31,7 @@ CONFIGS = str(CONFIG_DIR)
 def bench(case: str, steps: int, device: str) -> None:
     with initialize_config_dir(config_dir=CONFIGS, version_base=None):
         cfg = compose("config", overrides=[f"+exp={case}", "agent=deep"])
-    config = dataclasses.replace(_agent_config(cfg.agent), total_steps=steps,
+    config = dataclasses.replace(agent_config(cfg.agent), total_steps=steps,
                                  learning_starts=10_000)
     setup = build_setup(cfg)
     product = build_product(setup.game, setup.automaton, setup.discounts)

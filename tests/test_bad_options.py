@@ -14,7 +14,7 @@ from deepcsrl.configs import CONFIG_DIR
 from deepcsrl.experiment import ConfigError, build_grid_game
 from deepcsrl.learn.deep import DeepConfig
 from deepcsrl.learn.tabular import TabularConfig
-from deepcsrl.training import TRAIN_RANGES, _agent_config, check_train_options
+from deepcsrl.run.config import TRAIN_RANGES, agent_config, check_train_options
 
 TABLE = [
     (["agent=tabular", "agent.num_envs=0"], "agent.num_envs"),
@@ -29,8 +29,8 @@ TABLE = [
     (["agent.learning_rate=-0.1"], "agent.learning_rate"),
     (["agent=tabular", "agent.alpha_start=1.5"], "agent.alpha_start"),
     (["agent=tabular", "agent.epsilon_end=-0.1"], "agent.epsilon_end"),
-    (["agent=tabular", "+agent.rollout_length=0"], "agent.rollout_length"),
-    (["agent=tabular", "+agent.lam=2"], "agent.lam"),
+    (["agent=tabular", "agent.rollout_length=0"], "agent.rollout_length"),
+    (["agent=tabular", "agent.lam=2"], "agent.lam"),
     (["train.tolerance=-1"], "train.tolerance"),
 ]
 
@@ -43,7 +43,7 @@ def compose_train(overrides):
 def validate(cfg):
     """What the train command checks before it builds anything."""
     check_train_options(cfg)
-    _agent_config(cfg.agent)
+    agent_config(cfg.agent)
     build_grid_game(cfg.game)
 
 

@@ -115,7 +115,7 @@ def test_interrupted_and_resumed_equals_uninterrupted_and_times_add_up(tmp_path)
 
 
 def test_non_finite_report_fields_become_null():
-    from deepcsrl.training import _finite_or_none
+    from deepcsrl.io import finite_or_none as _finite_or_none
 
     report = {"a": float("nan"), "b": [1.0, float("inf"), {"c": -float("inf")}], "d": "x"}
     assert _finite_or_none(report) == {"a": None, "b": [1.0, None, {"c": None}], "d": "x"}

@@ -138,6 +138,7 @@ class DeepLearner:
     def __init__(self, env: BatchedProductEnv, config: DeepConfig, game_features: np.ndarray,
                  seed: int = 0) -> None:
         torch.manual_seed(seed)  # network initialisation
+        self.config = config
         features = product_features(env, game_features)
         self.network = QNetwork(features, env.num_actions, config.hidden,
                                 config.layers).to(env.device)
@@ -155,6 +156,11 @@ class DeepLearner:
         self.value_bound = float((rewards / (1.0 - discounts)).max()) * self.reward_scale
         self.env_steps = 0
         self.gradient_steps = 0
+
+    def learn(self, env: BatchedProductEnv, on_iteration=None, log_every: int = 100,
+              stop=None, timer: PhaseTimer | None = None) -> None:
+        """Run :func:`train_deep` with this learner until ``config.total_steps``."""
+        train_deep(env, self.config, self, on_iteration, log_every, stop, timer)
 
     @torch.no_grad()
     def q_values(self, states: torch.Tensor, chunk: int = 65536) -> torch.Tensor:

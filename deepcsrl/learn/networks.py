@@ -43,15 +43,16 @@ def product_features(env: BatchedProductEnv, game_features: np.ndarray) -> torch
 
 
 class QNetwork(nn.Module):
-    """``state [B] → Q [B, A*]``: summed feature embeddings, then ``layers`` ReLU layers.
+    """``state [B] → Q [B, A*]``: summed feature embeddings, then ``layers`` ReLU layers
+    (defaults: :class:`~deepcsrl.learn.deep.DeepConfig`'s ``hidden`` and ``layers``).
 
     Args:
         features: ``int64 [P, F]`` categorical features of every product state (a buffer: it
             travels with the module to the device).
     """
 
-    def __init__(self, features: torch.Tensor, num_actions: int, hidden: int = 256,
-                 layers: int = 2) -> None:
+    def __init__(self, features: torch.Tensor, num_actions: int, hidden: int = 64,
+                 layers: int = 1) -> None:
         super().__init__()
         if layers < 1 or hidden < 1:
             raise ValueError(f"need layers >= 1 and hidden >= 1, got {layers}, {hidden}")

@@ -10,8 +10,7 @@ import numpy as np
 import torch
 
 from deepcsrl.envs.batched import BatchedProductEnv
-
-CONTROLLER = 0
+from deepcsrl.games.game import CONTROLLER
 
 
 def greedy_actions(q: torch.Tensor, mask: torch.Tensor, owner: torch.Tensor) -> torch.Tensor:

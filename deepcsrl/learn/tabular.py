@@ -42,18 +42,21 @@ from deepcsrl.options import check_ranges
 
 @dataclass
 class TabularConfig:
-    """Hyper-parameters of tabular minimax-Q (defaults: the paper's schedules)."""
+    """Hyper-parameters of tabular minimax-Q: the defaults of ``agent=tabular`` (the YAML file
+    holds the same values with why; a test keeps them equal). The paper's schedules are
+    ε 0.5 → 0.05 and α 0.5 → 0.05; α falls to 0 here so the final greedy strategy is the
+    converged one instead of one that still flips."""
 
-    total_steps: int = 50_000_000
-    """Environment steps over all plays."""
-    num_envs: int = 1024
+    total_steps: int = 1_200_000_000
+    """Environment steps over all plays (about 8-10 minutes on one core)."""
+    num_envs: int = 4096
     """Plays stepped at once."""
     episode_length: int = 1000
     """Steps before an episode is truncated (not terminal) and restarts in a random state."""
     epsilon_start: float = 0.5
     epsilon_end: float = 0.05
     alpha_start: float = 0.5
-    alpha_end: float = 0.05
+    alpha_end: float = 0.0
     q_init: float = 0.0
     """Initial Q-value of every entry (1.0 is optimistic: values are probabilities)."""
     rollout_length: int = 1
@@ -94,11 +97,20 @@ class TabularLearner:
 
     q: torch.Tensor  # [P, A*] float64
     env_steps: int = 0
+    config: TabularConfig | None = None  # what learn() runs with
 
     @classmethod
     def fresh(cls, env: BatchedProductEnv, config: TabularConfig) -> TabularLearner:
         return cls(torch.full((env.num_states, env.num_actions), float(config.q_init),
-                              dtype=torch.float64, device=env.device))
+                              dtype=torch.float64, device=env.device), config=config)
+
+    def learn(self, env: BatchedProductEnv, on_iteration=None, log_every: int = 100,
+              stop=None) -> None:
+        """Run :func:`train_tabular` on this Q-table until ``config.total_steps``."""
+        if self.config is None:
+            raise ValueError("this TabularLearner has no config: make it with "
+                             "TabularLearner.fresh(env, config)")
+        train_tabular(env, self.config, self, on_iteration, log_every, stop)
 
     def q_values(self, states: torch.Tensor) -> torch.Tensor:
         """Q-values ``[len(states), A*]`` (float64)."""

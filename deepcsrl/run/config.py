@@ -1,0 +1,125 @@
+"""Building a run from a Hydra config: the checks of every train option, the agent's config
+dataclass, and a fresh learner."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from deepcsrl.envs import BatchedProductEnv
+from deepcsrl.exact import OptimumBounds
+from deepcsrl.experiment import ConfigError, Setup, build_setup, optimum
+from deepcsrl.learn import Learner
+from deepcsrl.learn.deep import DeepConfig, DeepLearner
+from deepcsrl.learn.networks import grid_game_features, one_hot_game_features
+from deepcsrl.learn.tabular import TabularConfig, TabularLearner
+from deepcsrl.options import build_config, check_range, check_ranges, coerce
+from deepcsrl.product import ProductGame
+from deepcsrl.run.checkpoints import check_run_dir
+
+AGENTS = {"tabular": TabularConfig, "deep": DeepConfig}
+"""Agent name -> its config dataclass (each learner is a :class:`deepcsrl.learn.Learner`)."""
+ENCODINGS = ("one_hot", "grid")
+
+
+def agent_config(agent: DictConfig):
+    """The agent's config dataclass from ``cfg.agent``, every option checked (type, range,
+    unknown names)."""
+    if agent.name not in AGENTS:
+        raise ConfigError(f"unknown agent={agent.name!r}; available: {sorted(AGENTS)}")
+    config_type = AGENTS[agent.name]
+    fields = config_type.__dataclass_fields__
+    # read elsewhere: name, eval_every (train.eval_every's default), encoding (new_learner)
+    extra = {"name", "eval_every"} | ({"encoding"} if agent.name == "deep" else set())
+    unknown = sorted(set(agent) - set(fields) - extra)
+    if unknown:
+        raise ConfigError(f"unknown agent.{unknown[0]} for agent={agent.name}; known: "
+                          f"{sorted(fields)}")
+    try:
+        return build_config(config_type, {k: v for k, v in agent.items() if k in fields},
+                            "agent")
+    except ValueError as error:
+        raise ConfigError(f"agent={agent.name}: {error}") from None
+
+
+TRAIN_RANGES = {"train.eval_every": (1, None, "[]"), "train.log_every": (1, None, "[]"),
+                "train.checkpoint_every_s": (0, None, "()"), "train.tolerance": (0, 1, "[)"),
+                "train.progress_every_s": (0, None, "()"),
+                "train.stop_after_steps": (1, None, "[]"), "threads": (1, None, "[]")}
+"""Allowed values of the train command's own options (None allowed where it is a default)."""
+TRAIN_TYPES = {"seed": int, "train.eval_every": int, "train.log_every": int,
+               "train.checkpoint_every_s": float, "train.tolerance": float,
+               "train.progress_every_s": float,
+               "train.stop_after_steps": int | None, "threads": int | None,
+               "train.resume": bool, "train.overwrite": bool, "train.figure_every_eval": bool,
+               "device": str}
+
+
+def check_train_options(cfg: DictConfig) -> None:
+    """Every option of the train command outside ``agent``: types, ranges, device, tolerances."""
+    try:
+        values = {key: coerce(key, OmegaConf.select(cfg, key), annotation)
+                  for key, annotation in TRAIN_TYPES.items()}
+        check_ranges(values, TRAIN_RANGES)
+        for tau in cfg.train.report_tolerances:
+            check_range("train.report_tolerances", coerce("train.report_tolerances", tau, float),
+                        0, 1, "()")
+    except ValueError as error:
+        raise ConfigError(str(error)) from None
+    try:
+        torch.device(cfg.device)
+    except RuntimeError:
+        raise ConfigError(f"device={cfg.device!r} is not a torch device (use cpu or cuda)"
+                          ) from None
+
+
+def new_learner(cfg: DictConfig, config, env: BatchedProductEnv, setup: Setup):
+    if cfg.agent.name == "tabular":
+        return TabularLearner.fresh(env, config)
+    encoding = cfg.agent.get("encoding", "one_hot")
+    if encoding not in ENCODINGS:
+        raise ConfigError(f"agent.encoding={encoding!r} is not one of {ENCODINGS}")
+    features = (grid_game_features(setup.grid.robot_cell, setup.grid.adversary_cell)
+                if encoding == "grid" else one_hot_game_features(setup.game.num_states))
+    return DeepLearner(env, config, features, seed=int(cfg.seed))
+
+
+@dataclass
+class Run:
+    """What a train run is built from its config: the agent's config dataclass, the model side
+    (setup, optimum bounds, the product learned on), the environment, a fresh learner, and the
+    checkpoint to resume from (``saved``, or None)."""
+
+    config: TabularConfig | DeepConfig
+    setup: Setup
+    bounds: OptimumBounds
+    product: ProductGame
+    env: BatchedProductEnv
+    learner: Learner
+    saved: dict | None
+
+
+def build_run(cfg: DictConfig, out_dir: Path) -> Run:
+    """Check every option, refuse a wrong run dir (before any solving), build the experiment,
+    solve for the optimum, and make the environment and a fresh learner. Bad input raises
+    :class:`~deepcsrl.experiment.ConfigError` naming it."""
+    check_train_options(cfg)
+    torch.manual_seed(int(cfg.seed))
+    if cfg.get("threads") is not None:
+        torch.set_num_threads(int(cfg.threads))
+    device = torch.device(cfg.device)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise ConfigError("device=cuda but no CUDA device is available; use device=cpu")
+    config = agent_config(cfg.agent)
+    saved = check_run_dir(cfg, out_dir)
+    setup = build_setup(cfg)
+    bounds = optimum(cfg, setup)  # the exact optimum, to judge the learned strategy against
+    product = bounds.product  # at the configured discounts: the game the learner plays
+    env = BatchedProductEnv(product, config.num_envs, config.episode_length, random_start=True,
+                            device=device, seed=int(cfg.seed))
+    learner = new_learner(cfg, config, env, setup)
+    env.reset()
+    return Run(config, setup, bounds, product, env, learner, saved)

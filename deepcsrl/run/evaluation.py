@@ -1,0 +1,97 @@
+"""Evaluation of a learner's strategy against the exact game, and the record of evaluations.
+
+Every evaluation certifies the run's strategy (greedy, or tolerance-mixed with
+``train.tolerance`` > 0) exactly, on every product state; diagnoses the greedy one against the
+exact discounted Q-values; and certifies the mixed strategy at each of
+``train.report_tolerances``. The exact module judges strategies here; it never picks one.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from deepcsrl.envs import BatchedProductEnv
+from deepcsrl.exact import OptimumBounds, certified_probability
+from deepcsrl.exact import q_values as exact_q_values
+from deepcsrl.exact.diagnose import diagnose_strategy
+from deepcsrl.experiment import Setup, grid_table
+from deepcsrl.product import ProductGame
+
+
+def grid_mean(table) -> float:
+    """Mean over the cells of a :func:`~deepcsrl.experiment.grid_table` (None cells left out)."""
+    values = [v for row in table for v in row if v is not None]
+    return float(np.mean(values)) if values else float("nan")
+
+
+@dataclass
+class Evaluation:
+    """One certified strategy: ``strategy`` ``int [P]`` or ``float [P, A*]``, ``certified``
+    ``float [P]`` (its certified probability at every state), ``start`` and the ``grid`` table at
+    the start state's DRA state and copy, the diagnosis of the greedy strategy, ``mixed``
+    (certified at the start per reported tolerance) and the wall ``seconds`` it took."""
+
+    env_steps: int
+    strategy: np.ndarray
+    certified: np.ndarray
+    start: float
+    grid: list
+    grid_mean: float
+    wrong_states: int
+    worst_gap: float
+    mixed: dict
+    seconds: float
+
+
+class Evaluator:
+    """Certifies learners' strategies on ``product`` against the optimum in ``bounds``."""
+
+    def __init__(self, setup: Setup, product: ProductGame, bounds: OptimumBounds,
+                 tolerance: float = 0.0, report_tolerances=()) -> None:
+        self.setup, self.product, self.bounds = setup, product, bounds
+        self.tolerance, self.report_tolerances = float(tolerance), list(report_tolerances)
+        self.exact_q = exact_q_values(bounds.product, bounds.attempts[0].solution.values)
+        self.optimum = float(bounds.lower[bounds.product.start])
+        self.optimum_grid = grid_table(setup.grid, bounds.product, bounds.lower)
+        self.optimum_grid_mean = grid_mean(self.optimum_grid)
+
+    def __call__(self, learner, env: BatchedProductEnv) -> Evaluation:
+        started = time.perf_counter()
+        product = self.product
+        greedy = learner.strategy(env)
+        strategy = learner.strategy(env, self.tolerance) if self.tolerance > 0 else greedy
+        certified = certified_probability(product, strategy)
+        table = grid_table(self.setup.grid, product, certified)
+        diagnosis = diagnose_strategy(product, greedy, self.exact_q)
+        mixed = {str(tau): float(certified_probability(product, learner.strategy(env, tau))[
+            product.start]) for tau in self.report_tolerances}
+        return Evaluation(learner.env_steps, strategy, certified, float(certified[product.start]),
+                          table, grid_mean(table), diagnosis.wrong_states, diagnosis.worst_gap,
+                          mixed, time.perf_counter() - started)
+
+
+@dataclass
+class Record:
+    """``history`` (one entry per evaluation, as ``train_result.json`` holds it) and ``best``
+    (the evaluation with the highest certified probability at the start so far)."""
+
+    history: list = field(default_factory=list)
+    best: dict = field(default_factory=lambda: {"certified_probability": -1.0, "env_steps": 0})
+
+    def add(self, evaluation: Evaluation, may_be_best: bool = True) -> bool:
+        """Enter an evaluation; True if it is the new best."""
+        self.history.append({"env_steps": evaluation.env_steps,
+                             "certified_probability": evaluation.start,
+                             "certified_grid_mean": evaluation.grid_mean,
+                             "wrong_states": evaluation.wrong_states,
+                             "worst_gap": evaluation.worst_gap,
+                             "mixed_certified_probability": evaluation.mixed})
+        if may_be_best and evaluation.start > self.best["certified_probability"]:
+            self.best = {"certified_probability": evaluation.start,
+                         "env_steps": evaluation.env_steps,
+                         "certified_grid_mean": evaluation.grid_mean}
+            return True
+        return False
