@@ -12,3 +12,5 @@ alpha_end: 0.0           # the paper: 0.05; decaying to 0 freezes the values, so
 q_init: 0.0              # initial Q of every entry (1.0 is optimistic: values are probabilities)
 action_gap: 0.0          # advantage learning β: widens action gaps by 1/(1-β), keeps the best action
 relabel: false           # counterfactual relabeling of each game step for every DRA state and copy
+rollout_length: 1        # steps each play takes between updates (1: the paper's update after each)
+lam: 0.0                 # λ-returns over a rollout through greedy steps (0: one-step, the paper's)
