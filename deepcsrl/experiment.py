@@ -156,7 +156,15 @@ def configured_discounts_check(grid: GridGame, bounds, tolerance: float) -> dict
 
 def optimum(cfg: DictConfig, setup: Setup) -> OptimumBounds:
     """Certified bounds on the optimum of the configured experiment (``solve.*`` options): the
-    configured discounts first, then each tighter setting, until the bounds meet."""
-    return optimum_bounds(setup.game, setup.automaton, discount_schedule(cfg),
+    configured discounts first, then each tighter setting, until the bounds meet. Logs one line
+    per attempt (the solve of a large product takes minutes)."""
+    schedule = discount_schedule(cfg)
+    log.info("solving for the exact optimum (up to %d discount settings)", len(schedule))
+
+    def report(attempt) -> None:
+        log.info("exact optimum: discounts %s solved and certified in %.1f s, bounds gap %.2e",
+                 attempt.discounts.as_tuple(), attempt.seconds, attempt.gap)
+
+    return optimum_bounds(setup.game, setup.automaton, schedule,
                           max_states=setup.max_product_states,
-                          tolerance=float(cfg.solve.tolerance))
+                          tolerance=float(cfg.solve.tolerance), on_attempt=report)

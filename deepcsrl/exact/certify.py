@@ -29,7 +29,7 @@ do not meet, :func:`optimum_bounds` tries tighter discounts.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -285,13 +285,14 @@ def optimum_bounds(
     discount_schedule: Sequence[Discounts | Sequence[float]] = TIGHTER_DISCOUNTS,
     max_states: int = DEFAULT_MAX_STATES,
     tolerance: float = EXACT_TOLERANCE,
+    on_attempt: Callable[[BoundsAttempt], None] | None = None,
 ) -> OptimumBounds:
     """Bounds on the optimum, tightening the discounts until they meet at every state.
 
     Each attempt solves the discounted game, certifies its controller strategy (lower bound) and
     answers its environment strategy with the controller's best response (upper bound). Bounds
     from all attempts are combined state by state. Stops at the first attempt whose own bounds
-    meet everywhere to ``tolerance``.
+    meet everywhere to ``tolerance``. ``on_attempt`` is called after each attempt (progress).
     """
     schedule = [d if isinstance(d, Discounts) else Discounts(*d) for d in discount_schedule]
     result: OptimumBounds | None = None
@@ -305,6 +306,8 @@ def optimum_bounds(
                          certified_probability(product, solution.strategy))
         upper = upper_bound_from_environment(product, solution.strategy)
         attempt = BoundsAttempt(discounts, solution, lower, upper, time.perf_counter() - started)
+        if on_attempt is not None:
+            on_attempt(attempt)
         if result is None:
             result = OptimumBounds(product, lower.copy(), upper.copy())
         else:
