@@ -1,0 +1,180 @@
+"""Diagnostics of deep minimax-Q on an experiment, model-based where it says so (for diagnosis
+only; no learner reads the model):
+
+    python scripts/study_deep.py fit --exp adversary      # regress the network on the exact Q*
+    python scripts/study_deep.py sweeps --exp adversary   # sweeps of value iteration vs certified
+    python scripts/study_deep.py nstep --exp adversary    # mean n-step length of the learner's runs
+    python scripts/study_deep.py expected --exp adversary # the learner's updates on exact targets
+
+``fit``: how well the default network (64 x 1, one-hot) can represent the exact discounted Q*
+(Adam on every state-action, step size falling to 0), and whether its greedy strategy certifies.
+``sweeps``: Shapley value-iteration sweeps from 0 (each a one-step backup of every state), the
+certified probability of the greedy strategy after each count: how far one-step backups must
+carry values before the ranking of actions is right. ``nstep``: the mean number of steps a
+transition of :func:`~deepcsrl.learn.deep.n_step_transitions` spans, with and without consistent
+loop cuts, for an untrained network at several ε and rollout shapes. ``expected``: the deep
+learner's network, Adam, Polyak target (τ = 0.05 per step) and clipping, but each minibatch
+regresses the exact *expected* one-step double-Q target computed from the model (refreshed
+every 32 gradient steps, as one iteration of the learner): how fast values would grow without
+sampling noise, to compare with ``sweeps``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+
+from deepcsrl.configs import compose
+from deepcsrl.envs import BatchedProductEnv
+from deepcsrl.exact import certified_probability, solve_discounted
+from deepcsrl.exact import q_values as exact_q_values
+from deepcsrl.exact.discounted import value_iteration
+from deepcsrl.experiment import build_setup, grid_table
+from deepcsrl.learn.deep import n_step_transitions
+from deepcsrl.learn.networks import QNetwork, one_hot_game_features, product_features
+from deepcsrl.learn.rollout import epsilon_greedy_rollout, greedy_actions, greedy_strategy
+from deepcsrl.product import build_product
+from deepcsrl.run.evaluation import grid_mean
+
+
+def _certified(setup, product, strategy) -> str:
+    c = certified_probability(product, strategy)
+    return f"certified {c[product.start]:.4f} at the start, grid mean " \
+           f"{grid_mean(grid_table(setup.grid, product, c)):.4f}"
+
+
+def fit(setup, product, steps: int) -> None:
+    solution = solve_discounted(product)
+    q_star = exact_q_values(product, solution.values)
+    env = BatchedProductEnv(product, 8, 10)
+    scale = 1.0 / (1.0 - setup.discounts.gamma_b)
+    torch.manual_seed(0)
+    network = QNetwork(product_features(env, one_hot_game_features(setup.game.num_states)),
+                       env.num_actions)
+    mask = env.action_mask
+    target = torch.tensor(np.where(mask.numpy(), q_star, 0.0), dtype=torch.float32) * scale
+    optimizer = torch.optim.Adam(network.parameters(), lr=1e-3)
+    for i in range(steps):
+        for group in optimizer.param_groups:
+            group["lr"] = 1e-3 * (1 - i / steps)
+        batch = torch.randint(env.num_states, (2048,))
+        error = (network(batch) - target[batch]) * mask[batch]
+        loss = (error ** 2).sum() / mask[batch].sum()
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    with torch.no_grad():
+        error = ((network(torch.arange(env.num_states)) - target) * mask).abs() / scale
+    greedy = greedy_strategy(lambda s: network(s).detach().double() / scale, env)
+    print(f"fit {steps} Adam steps: max |Q - Q*| {float(error.max()):.2e}, mean "
+          f"{float(error.sum() / mask.sum()):.2e} (unscaled); greedy "
+          f"{_certified(setup, product, greedy)}; Q*'s own greedy "
+          f"{_certified(setup, product, solution.strategy)}")
+
+
+def sweeps(setup, product, counts: list[int]) -> None:
+    values, done = np.zeros(product.num_states), 0
+    for count in counts:
+        values = value_iteration(product, count - done, values)
+        done = count
+        q = torch.as_tensor(np.nan_to_num(exact_q_values(product, values), nan=0.0))
+        greedy = greedy_actions(q, torch.as_tensor(product.action_mask.copy()),
+                                torch.as_tensor(product.owner.copy())).numpy()
+        print(f"{count:>6} sweeps: V at the start {values[product.start]:.4f}; greedy "
+              f"{_certified(setup, product, greedy)}")
+
+
+def nstep(setup, product) -> None:
+    for num_envs, length in ((256, 32), (64, 128)):
+        for epsilon in (0.2, 0.05, 0.01):
+            means = []
+            for consistent in (False, True):
+                env = BatchedProductEnv(product, num_envs, 1000, random_start=True, seed=0)
+                env.reset()
+                torch.manual_seed(0)
+                network = QNetwork(product_features(env, one_hot_game_features(
+                    setup.game.num_states)), env.num_actions)
+                spans = []
+                for _ in range(20):
+                    played = epsilon_greedy_rollout(env, network, epsilon, length, torch.float32)
+                    ones = torch.ones_like(played.reward)
+                    span, _, _, _ = n_step_transitions(ones, ones, played.state,
+                                                       played.next_state, played.greedy,
+                                                       played.truncated, consistent)
+                    spans.append(float(span.mean()))
+                means.append(np.mean(spans))
+            print(f"{num_envs} plays x {length} steps, ε={epsilon}: mean n-step span "
+                  f"{means[0]:.1f} (consistent off), {means[1]:.1f} (on)")
+
+
+def expected(setup, product, steps: int) -> None:
+    import copy
+
+    env = BatchedProductEnv(product, 8, 10)
+    P, A = env.num_states, env.num_actions
+    successors = torch.as_tensor(product.successors.copy())
+    probabilities = torch.as_tensor(product.probabilities, dtype=torch.float32)
+    states_grid, actions_grid = np.meshgrid(np.arange(P), np.arange(A), indexing="ij")
+    reward, discount = product.reward_discount(states_grid, actions_grid)
+    scale = 1.0 / (1.0 - setup.discounts.gamma_b)
+    reward = torch.tensor(reward, dtype=torch.float32) * scale
+    discount = torch.tensor(discount, dtype=torch.float32)
+    torch.manual_seed(0)
+    network = QNetwork(product_features(env, one_hot_game_features(setup.game.num_states)), A)
+    target = copy.deepcopy(network).requires_grad_(False)
+    optimizer = torch.optim.Adam(network.parameters(), lr=1e-3)
+    states, start = torch.arange(P), torch.tensor([product.start])
+    for i in range(steps):
+        for group in optimizer.param_groups:
+            group["lr"] = 1e-3 * (1 - i / steps)
+        with torch.no_grad():
+            if i % 32 == 0:  # one learner iteration: the targets of the current networks
+                best = greedy_actions(network(states), env.action_mask, env.owner)
+                value = target(states).gather(1, best[:, None])[:, 0].clamp(0, scale)
+                y = reward + discount * (probabilities * value[successors]).sum(-1)
+        batch, action = torch.randint(P, (2048,)), torch.randint(A, (2048,))
+        available = env.action_mask[batch, action]
+        batch, action = batch[available], action[available]
+        q = network(batch).gather(1, action[:, None])[:, 0]
+        loss = ((q - y[batch, action]) ** 2).mean()
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        with torch.no_grad():
+            for p_target, p in zip(target.parameters(), network.parameters()):
+                p_target.lerp_(p, 0.05)
+        if (i + 1) % (steps // 5) == 0:
+            with torch.no_grad():
+                q_start = float(network(start)[0][env.action_mask[product.start]].max()) / scale
+            greedy = greedy_strategy(lambda s: network(s).detach().double() / scale, env)
+            print(f"{i + 1:>6} gradient steps ({(i + 1) // 32} target refreshes): Q at the start "
+                  f"{q_start:.4f}; greedy {_certified(setup, product, greedy)}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("study", choices=("fit", "sweeps", "nstep", "expected"))
+    parser.add_argument("--exp", default="adversary")
+    parser.add_argument("--steps", type=int, default=20_000, help="fit, expected: Adam steps")
+    parser.add_argument("--counts", type=int, nargs="+",
+                        default=[100, 500, 1000, 2000, 4000], help="sweeps: counts to report")
+    parser.add_argument("overrides", nargs="*",
+                        help="Hydra overrides, e.g. discounts.gamma_b=0.995")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    cfg = compose([f"+exp={args.exp}", *args.overrides])
+    setup = build_setup(cfg)
+    product = build_product(setup.game, setup.automaton, setup.discounts)
+    started = time.perf_counter()
+    {"fit": lambda: fit(setup, product, args.steps),
+     "sweeps": lambda: sweeps(setup, product, sorted(args.counts)),
+     "nstep": lambda: nstep(setup, product),
+     "expected": lambda: expected(setup, product, args.steps)}[args.study]()
+    print(f"({time.perf_counter() - started:.0f} s)")
+
+
+if __name__ == "__main__":
+    main()
