@@ -53,7 +53,7 @@ def row(run_dir: Path, result: dict, root: Path) -> dict:
             "final": result["start"]["certified_probability"],
             "best": result["best"]["certified_probability"],
             "optimum": result["start"]["optimum_lower"], "grid_ratio": ratio,
-            "env_steps": result["env_steps"], "wall_s": wall, "sps": result["sps"],
+            "env_steps": result["env_steps"], "wall_s": round(wall, 1), "sps": result["sps"],
             "finished": result["finished"]}
 
 
@@ -63,7 +63,7 @@ def _cell(value) -> str:
     if isinstance(value, bool):
         return "yes" if value else "no"
     if isinstance(value, float):
-        return f"{value:,.0f}" if abs(value) >= 100 else f"{value:.4f}"
+        return f"{value:,.0f}" if abs(value) >= 100 else f"{value:.4g}"
     if isinstance(value, int):
         return f"{value:,}"
     return str(value) or "(defaults)"
