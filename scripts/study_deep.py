@@ -16,7 +16,8 @@ loop cuts, for an untrained network at several ε and rollout shapes. ``expected
 learner's network, Adam, Polyak target (τ = 0.05 per step) and clipping, but each minibatch
 regresses the exact *expected* one-step double-Q target computed from the model (refreshed
 every 32 gradient steps, as one iteration of the learner): how fast values would grow without
-sampling noise, to compare with ``sweeps``.
+sampling noise, to compare with ``sweeps``; with ``--sampled`` each refresh draws one successor
+per state-action instead (sampling noise, no replay, no exploration).
 """
 
 from __future__ import annotations
@@ -110,7 +111,7 @@ def nstep(setup, product) -> None:
                   f"{means[0]:.1f} (consistent off), {means[1]:.1f} (on)")
 
 
-def expected(setup, product, steps: int) -> None:
+def expected(setup, product, steps: int, sampled: bool = False) -> None:
     import copy
 
     env = BatchedProductEnv(product, 8, 10)
@@ -134,7 +135,13 @@ def expected(setup, product, steps: int) -> None:
             if i % 32 == 0:  # one learner iteration: the targets of the current networks
                 best = greedy_actions(network(states), env.action_mask, env.owner)
                 value = target(states).gather(1, best[:, None])[:, 0].clamp(0, scale)
-                y = reward + discount * (probabilities * value[successors]).sum(-1)
+                if sampled:  # one sampled successor per (state, action), fresh per refresh
+                    flat = probabilities.view(P * A, -1).clamp(min=0)
+                    flat = torch.where(flat.sum(-1, keepdim=True) > 0, flat, 1.0)
+                    pick = torch.multinomial(flat, 1).view(P, A, 1)
+                    y = reward + discount * value[successors.gather(2, pick)[..., 0]]
+                else:
+                    y = reward + discount * (probabilities * value[successors]).sum(-1)
         batch, action = torch.randint(P, (2048,)), torch.randint(A, (2048,))
         available = env.action_mask[batch, action]
         batch, action = batch[available], action[available]
@@ -161,6 +168,8 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=20_000, help="fit, expected: Adam steps")
     parser.add_argument("--counts", type=int, nargs="+",
                         default=[100, 500, 1000, 2000, 4000], help="sweeps: counts to report")
+    parser.add_argument("--sampled", action="store_true",
+                        help="expected: one sampled successor instead of the expectation")
     parser.add_argument("overrides", nargs="*",
                         help="Hydra overrides, e.g. discounts.gamma_b=0.995")
     args = parser.parse_args()
@@ -172,7 +181,7 @@ def main() -> None:
     {"fit": lambda: fit(setup, product, args.steps),
      "sweeps": lambda: sweeps(setup, product, sorted(args.counts)),
      "nstep": lambda: nstep(setup, product),
-     "expected": lambda: expected(setup, product, args.steps)}[args.study]()
+     "expected": lambda: expected(setup, product, args.steps, args.sampled)}[args.study]()
     print(f"({time.perf_counter() - started:.0f} s)")
 
 

@@ -46,3 +46,16 @@ def test_bad_config_gives_one_clear_line(tmp_path):
     assert result.returncode == 2 and "obstacle" in result.stderr
     result = solve(tmp_path, "+exp=robust", "discounts.gamma_c=0.99999")
     assert result.returncode == 2 and "gamma_c < gamma_b" in result.stderr
+
+
+def test_a_users_config_dir_adds_experiments_beside_the_shipped_ones(tmp_path):
+    configs = tmp_path / "my_configs" / "exp"
+    configs.mkdir(parents=True)
+    (configs / "mine.yaml").write_text(
+        "# @package _global_\ndefaults:\n  - override /game: robust\n"
+        "spec:\n  formula: GF b & FG d\n")
+    run_dir = tmp_path / "run"
+    result = solve(run_dir, "--config-dir", str(tmp_path / "my_configs"), "+exp=mine")
+    assert result.returncode == 0, result.stderr
+    solution = json.loads((run_dir / "solution.json").read_text())
+    assert solution["experiment"]["formula"] == "GF b & FG d"

@@ -9,6 +9,7 @@ its MDP, then the controller improves where some action is strictly better, unti
 
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass
 
@@ -18,6 +19,10 @@ from scipy.sparse import csr_matrix
 from deepcsrl.exact import linear
 from deepcsrl.games.game import CONTROLLER
 from deepcsrl.product import ProductGame
+
+log = logging.getLogger(__name__)
+PROGRESS_AFTER_S = 10.0
+"""A solve running longer than this logs each strategy-iteration round (large products)."""
 
 
 @dataclass(frozen=True)
@@ -120,6 +125,10 @@ def solve_discounted(product: ProductGame, tolerance: float = 1e-11, warm_sweeps
         switch = controller & (best > current + tolerance)
         if not switch.any():
             break
+        if time.perf_counter() - started > PROGRESS_AFTER_S:  # a long solve says where it is
+            log.info("discounted solve of %s states: %d linear solves, %d controller states "
+                     "switch, %.0f s", f"{P:,}", solves, int(switch.sum()),
+                     time.perf_counter() - started)
         strategy = np.where(switch, _greedy(product, q, controller), strategy)
     residual = float(np.abs(_backup(product, q, controller) - values).max())
     return DiscountedSolution(values=values, q_values=q, strategy=strategy, iterations=solves,
