@@ -117,7 +117,7 @@ def expected(setup, product, steps: int, sampled: bool = False) -> None:
     env = BatchedProductEnv(product, 8, 10)
     P, A = env.num_states, env.num_actions
     successors = torch.as_tensor(product.successors.copy())
-    probabilities = torch.as_tensor(product.probabilities, dtype=torch.float32)
+    probabilities = torch.as_tensor(product.probabilities.copy(), dtype=torch.float32)
     states_grid, actions_grid = np.meshgrid(np.arange(P), np.arange(A), indexing="ij")
     reward, discount = product.reward_discount(states_grid, actions_grid)
     scale = 1.0 / (1.0 - setup.discounts.gamma_b)

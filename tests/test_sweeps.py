@@ -1,5 +1,6 @@
 """A Hydra multirun on the joblib launcher gives one run dir per job; summarize collects them
-into a table (Markdown and CSV) and a figure; the shipped SLURM launcher config composes."""
+into a table (Markdown and CSV) and a figure; the shipped SLURM launcher config composes. The
+sweep itself is slow-marked; CI runs it: ``python -m pytest -m slow tests/test_sweeps.py``."""
 
 import csv
 import subprocess
@@ -15,6 +16,7 @@ from deepcsrl.configs import CONFIG_DIR
 pytest.importorskip("hydra_plugins.hydra_joblib_launcher")
 
 
+@pytest.mark.slow  # ~20 s: two processes each import torch; CI runs it (.ci/run)
 def test_joblib_sweep_then_summarize(tmp_path):
     sweep = tmp_path / "sweep"
     result = subprocess.run(
