@@ -58,3 +58,40 @@ def test_the_shipped_slurm_launcher_config_composes():
     launcher = cfg.hydra.launcher
     assert launcher._target_.endswith("SlurmLauncher")
     assert (launcher.cpus_per_task, launcher.max_num_timeout) == (2, 0)
+
+
+def fake_run(run_dir, seed, overrides, finals):
+    """A run dir as the train command leaves it: .hydra/overrides.yaml and train_result.json."""
+    import json
+
+    (run_dir / ".hydra").mkdir(parents=True)
+    (run_dir / ".hydra" / "overrides.yaml").write_text(
+        "".join(f"- {o}\n" for o in [*overrides, f"seed={seed}"]))
+    history = [{"env_steps": 1000 * (i + 1), "certified_probability": p,
+                "certified_grid_mean": p / 2} for i, p in enumerate(finals)]
+    result = {"config": {"seed": seed}, "start": {"certified_probability": finals[-1],
+                                                  "optimum_lower": 0.2},
+              "best": {"certified_probability": max(finals)},
+              "grid": {"certified_mean": finals[-1] / 2, "optimum_mean": 0.1},
+              "env_steps": 1000 * len(finals), "seconds": 10.0, "startup_seconds": 2.0,
+              "sps": 100.0, "finished": True, "history": history}
+    (run_dir / "train_result.json").write_text(json.dumps(result))
+
+
+def test_summarize_groups_runs_by_their_overrides_without_the_seed(tmp_path):
+    fake_run(tmp_path / "0", 0, ["+exp=adversary", "agent=tabular"], [0.0, 0.2])
+    fake_run(tmp_path / "1", 1, ["+exp=adversary", "agent=tabular"], [0.1, 0.2])
+    fake_run(tmp_path / "2", 0, ["+exp=adversary"], [0.0, 0.0])
+    out = tmp_path / "report"
+    assert summarize([str(tmp_path), "--out", str(out)]) == 0
+    with (out / "summary.csv").open() as file:
+        rows = list(csv.DictReader(file))
+    assert [(r["run"], r["overrides"], r["seed"], r["final"], r["best"]) for r in rows] == [
+        ("0", "+exp=adversary agent=tabular", "0", "0.2", "0.2"),
+        ("1", "+exp=adversary agent=tabular", "1", "0.2", "0.2"),
+        ("2", "+exp=adversary", "0", "0.0", "0.0")]
+    assert [float(r["grid_ratio"]) for r in rows] == [1.0, 1.0, 0.0]
+    assert [float(r["wall_s"]) for r in rows] == [12.0, 12.0, 12.0]
+    table = (out / "summary.md").read_text()
+    assert "| 1 | +exp=adversary agent=tabular | 1 | 0.2 | 0.2 | 0.2 | 1 |" in table
+    assert (out / "curves.png").stat().st_size > 10_000

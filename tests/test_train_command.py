@@ -37,6 +37,11 @@ def test_writes_results_checkpoints_and_tensorboard(tmp_path):
     assert len(data["grid"]["certified_probability"]) == 5
     assert data["best"]["env_steps"] > 0 and len(data["history"]) >= 2
     assert (tmp_path / "strategy.png").stat().st_size > 10_000
+    assert (tmp_path / "curve.png").stat().st_size > 10_000
+    # not a terminal: progress as log lines, and one line per evaluation
+    log_text = (tmp_path / "train.log").read_text()
+    assert "env steps (" in log_text
+    assert log_text.count("evaluation at") == len(data["history"])
     for name in ("checkpoint.pt", "best_checkpoint.pt"):
         assert torch.load(tmp_path / name, weights_only=False)["learner"]["q"].shape[0] > 0
     events = list((tmp_path / "tensorboard").glob("events.out.tfevents.*"))
@@ -52,7 +57,7 @@ def test_writes_results_checkpoints_and_tensorboard(tmp_path):
             images += len(accumulator.Images("eval/strategy"))
     assert {"losses/td_loss", "charts/epsilon", "charts/SPS", "charts/q_start",
             "eval/certified_probability", "eval/wrong_states", "eval/worst_gap",
-            "eval/mixed_certified_probability/tolerance_0.001"} <= tags
+            "eval/seconds", "eval/mixed_certified_probability/tolerance_0.001"} <= tags
     assert all(0 <= h["mixed_certified_probability"]["0.001"] <= 1 for h in data["history"])
     assert images == len(data["history"])  # every evaluation, the final one included
 
