@@ -3,3 +3,9 @@ from pathlib import Path
 
 # test helpers (e.g. ltl_lasso) live next to the tests
 sys.path.insert(0, str(Path(__file__).parent))
+
+import torch  # noqa: E402
+
+# the batched ops of these tests are small: one thread is fastest, as in the train command's
+# default (threads: 1), and two threads fight each other on a 2-core CI machine
+torch.set_num_threads(1)
