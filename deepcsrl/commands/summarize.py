@@ -86,8 +86,10 @@ def write_table(rows: list[dict], out: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     from deepcsrl.viz import plot_sweep_curves
 
-    parser = argparse.ArgumentParser(prog="deepcsrl-summarize",
-                                     description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="deepcsrl-summarize",
+        description="One table (summary.md, summary.csv) and one figure (curves.png) for every "
+                    "run (train_result.json) below the given directories, e.g. a sweep's.")
     parser.add_argument("directories", nargs="+", type=Path, metavar="DIR")
     parser.add_argument("--out", type=Path, help="where the table and figure go "
                         "(default: the first DIR)")
