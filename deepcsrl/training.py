@@ -59,15 +59,10 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
     figures = RunFigures(out_dir, run.setup, product, evaluator, cfg.agent.name)
     record, next_eval = Record(), int(cfg.train.eval_every)
     learning_seconds, run_files = 0.0, hydra_files(out_dir)  # over every process of the run
-    if run.saved is not None:
+    if run.saved is not None:  # build_run restored the learner and the environment
         saved = run.saved
-        learner.load_state_dict(saved["learner"])
-        env.state, env.elapsed = saved["env_state"].to(env.device), saved["env_elapsed"].to(
-            env.device)
-        env.generator.set_state(saved["generator"])
         record, next_eval = Record(saved["history"], saved["best"]), saved["next_eval"]
         learning_seconds, run_files = saved["learning_seconds"], saved["hydra_files"]
-        log.info("resumed from %s at %d env steps", out_dir / "checkpoint.pt", learner.env_steps)
     scalars = ScalarLogger(out_dir, learner.env_steps)
     stop_rule = StopRule(cfg.train.stop_after_steps)
     last_checkpoint = time.perf_counter()
@@ -82,7 +77,7 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
             "next_eval": next_eval, "history": record.history, "hydra_files": run_files,
             "learning_seconds": learning_seconds + time.perf_counter() - learning_started})
 
-    def evaluate(current, final: bool = False):
+    def evaluate(current):
         """Certify, enter the record (the best also into best_checkpoint.pt), redraw."""
         result = evaluator(current, env)
         if record.add(result, may_be_best=stop_rule.diverged is None):

@@ -3,6 +3,7 @@ dataclass, and a fresh learner."""
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,6 +20,8 @@ from deepcsrl.learn.tabular import TabularConfig, TabularLearner
 from deepcsrl.options import build_config, check_range, check_ranges, coerce
 from deepcsrl.product import ProductGame
 from deepcsrl.run.checkpoints import check_run_dir
+
+log = logging.getLogger("deepcsrl.training")
 
 AGENTS = {"tabular": TabularConfig, "deep": DeepConfig}
 """Agent name -> its config dataclass (each learner is a :class:`deepcsrl.learn.Learner`)."""
@@ -90,8 +93,8 @@ def new_learner(cfg: DictConfig, config, env: BatchedProductEnv, setup: Setup):
 @dataclass
 class Run:
     """What a train run is built from its config: the agent's config dataclass, the model side
-    (setup, optimum bounds, the product learned on), the environment, a fresh learner, and the
-    checkpoint to resume from (``saved``, or None)."""
+    (setup, optimum bounds, the product learned on), the environment and the learner (both
+    restored when resuming), and the checkpoint resumed from (``saved``, or None)."""
 
     config: TabularConfig | DeepConfig
     setup: Setup
@@ -104,7 +107,8 @@ class Run:
 
 def build_run(cfg: DictConfig, out_dir: Path) -> Run:
     """Check every option, refuse a wrong run dir (before any solving), build the experiment,
-    solve for the optimum, and make the environment and a fresh learner. Bad input raises
+    solve for the optimum, and make the environment and the learner (restored from the run dir's
+    checkpoint with ``train.resume=true``). Bad input raises
     :class:`~deepcsrl.experiment.ConfigError` naming it."""
     check_train_options(cfg)
     torch.manual_seed(int(cfg.seed))
@@ -122,4 +126,10 @@ def build_run(cfg: DictConfig, out_dir: Path) -> Run:
                             device=device, seed=int(cfg.seed))
     learner = new_learner(cfg, config, env, setup)
     env.reset()
+    if saved is not None:  # continue bit for bit: learner, plays and their generator
+        learner.load_state_dict(saved["learner"])
+        env.state = saved["env_state"].to(device)
+        env.elapsed = saved["env_elapsed"].to(device)
+        env.generator.set_state(saved["generator"])
+        log.info("resumed from %s at %d env steps", out_dir / "checkpoint.pt", learner.env_steps)
     return Run(config, setup, bounds, product, env, learner, saved)
