@@ -156,15 +156,24 @@ def configured_discounts_check(grid: GridGame, bounds, tolerance: float) -> dict
 
 def optimum(cfg: DictConfig, setup: Setup) -> OptimumBounds:
     """Certified bounds on the optimum of the configured experiment (``solve.*`` options): the
-    configured discounts first, then each tighter setting, until the bounds meet. Logs one line
-    per attempt (the solve of a large product takes minutes)."""
+    configured discounts first, then each tighter setting, until the bounds meet. Shows progress
+    per discount setting (a bar on a terminal, log lines elsewhere): a large product takes
+    minutes, and the exact module logs each strategy-iteration round of a long solve."""
+    from deepcsrl.run.progress import Progress
+
     schedule = discount_schedule(cfg)
     log.info("solving for the exact optimum (up to %d discount settings)", len(schedule))
+    progress = Progress(len(schedule), every_s=0.0, unit="discount settings")
+    done = []
 
     def report(attempt) -> None:
-        log.info("exact optimum: discounts %s solved and certified in %.1f s, bounds gap %.2e",
-                 attempt.discounts.as_tuple(), attempt.seconds, attempt.gap)
+        done.append(attempt)  # one bar step (or log line) per discount setting
+        progress.update(len(done), discounts=attempt.discounts.as_tuple(),
+                        seconds=f"{attempt.seconds:.1f}", bounds_gap=f"{attempt.gap:.2e}")
 
-    return optimum_bounds(setup.game, setup.automaton, schedule,
-                          max_states=setup.max_product_states,
-                          tolerance=float(cfg.solve.tolerance), on_attempt=report)
+    try:
+        return optimum_bounds(setup.game, setup.automaton, schedule,
+                              max_states=setup.max_product_states,
+                              tolerance=float(cfg.solve.tolerance), on_attempt=report)
+    finally:
+        progress.close()

@@ -41,6 +41,7 @@ def test_writes_results_checkpoints_and_tensorboard(tmp_path):
     # not a terminal: progress as log lines, and one line per evaluation
     log_text = (tmp_path / "train.log").read_text()
     assert "env steps (" in log_text
+    assert "1 / 2 discount settings (50%)" in log_text  # the exact solve's progress (robust)
     assert log_text.count("evaluation at") == len(data["history"])
     for name in ("checkpoint.pt", "best_checkpoint.pt"):
         assert torch.load(tmp_path / name, weights_only=False)["learner"]["q"].shape[0] > 0
