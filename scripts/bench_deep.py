@@ -20,7 +20,7 @@ from deepcsrl.configs import CONFIG_DIR
 from deepcsrl.envs import BatchedProductEnv
 from deepcsrl.experiment import build_setup
 from deepcsrl.learn.deep import DeepLearner, train_deep
-from deepcsrl.learn.networks import one_hot_game_features
+from deepcsrl.learn.networks import one_hot_game_features, product_features
 from deepcsrl.learn.timing import PhaseTimer
 from deepcsrl.product import build_product
 from deepcsrl.run.config import agent_config
@@ -38,7 +38,8 @@ def bench(case: str, steps: int, device: str) -> None:
     env = BatchedProductEnv(product, config.num_envs, config.episode_length, random_start=True,
                             device=device, seed=0)
     env.reset()
-    learner = DeepLearner(env, config, one_hot_game_features(setup.game.num_states))
+    learner = DeepLearner(env, config,
+                          product_features(env, one_hot_game_features(setup.game.num_states)))
     timer = PhaseTimer(device)
     started = time.perf_counter()
     train_deep(env, config, learner, timer=timer)

@@ -16,7 +16,8 @@ loop cuts, for an untrained network at several ε and rollout shapes. ``expected
 learner's network, Adam, Polyak target (τ = 0.05 per step) and clipping, but each minibatch
 regresses the exact *expected* one-step double-Q target computed from the model (refreshed
 every 32 gradient steps, as one iteration of the learner): how fast values would grow without
-sampling noise, to compare with ``sweeps``; with ``--sampled`` each refresh draws one successor
+sampling noise, to compare with ``sweeps`` (``--encoding product``: one embedding per product
+state instead of per game state); with ``--sampled`` each refresh draws one successor
 per state-action instead (sampling noise, no replay, no exploration).
 """
 
@@ -35,7 +36,12 @@ from deepcsrl.exact import q_values as exact_q_values
 from deepcsrl.exact.discounted import value_iteration
 from deepcsrl.experiment import build_setup, grid_table
 from deepcsrl.learn.deep import n_step_transitions
-from deepcsrl.learn.networks import QNetwork, one_hot_game_features, product_features
+from deepcsrl.learn.networks import (
+    QNetwork,
+    one_hot_game_features,
+    product_features,
+    product_state_features,
+)
 from deepcsrl.learn.rollout import epsilon_greedy_rollout, greedy_actions, greedy_strategy
 from deepcsrl.product import build_product
 from deepcsrl.run.evaluation import grid_mean
@@ -111,7 +117,8 @@ def nstep(setup, product) -> None:
                   f"{means[0]:.1f} (consistent off), {means[1]:.1f} (on)")
 
 
-def expected(setup, product, steps: int, sampled: bool = False) -> None:
+def expected(setup, product, steps: int, sampled: bool = False,
+             encoding: str = "one_hot") -> None:
     import copy
 
     env = BatchedProductEnv(product, 8, 10)
@@ -124,7 +131,9 @@ def expected(setup, product, steps: int, sampled: bool = False) -> None:
     reward = torch.tensor(reward, dtype=torch.float32) * scale
     discount = torch.tensor(discount, dtype=torch.float32)
     torch.manual_seed(0)
-    network = QNetwork(product_features(env, one_hot_game_features(setup.game.num_states)), A)
+    features = (product_state_features(env) if encoding == "product"
+                else product_features(env, one_hot_game_features(setup.game.num_states)))
+    network = QNetwork(features, A)
     target = copy.deepcopy(network).requires_grad_(False)
     optimizer = torch.optim.Adam(network.parameters(), lr=1e-3)
     states, start = torch.arange(P), torch.tensor([product.start])
@@ -168,6 +177,9 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=20_000, help="fit, expected: Adam steps")
     parser.add_argument("--counts", type=int, nargs="+",
                         default=[100, 500, 1000, 2000, 4000], help="sweeps: counts to report")
+    parser.add_argument("--encoding", choices=("one_hot", "product"), default="one_hot",
+                        help="expected: one embedding per game state (the default) or per "
+                             "product state")
     parser.add_argument("--sampled", action="store_true",
                         help="expected: one sampled successor instead of the expectation")
     parser.add_argument("overrides", nargs="*",
@@ -181,7 +193,8 @@ def main() -> None:
     {"fit": lambda: fit(setup, product, args.steps),
      "sweeps": lambda: sweeps(setup, product, sorted(args.counts)),
      "nstep": lambda: nstep(setup, product),
-     "expected": lambda: expected(setup, product, args.steps, args.sampled)}[args.study]()
+     "expected": lambda: expected(setup, product, args.steps, args.sampled,
+                                  args.encoding)}[args.study]()
     print(f"({time.perf_counter() - started:.0f} s)")
 
 

@@ -17,7 +17,12 @@ from deepcsrl.learn.deep import (
     n_step_transitions,
     train_deep,
 )
-from deepcsrl.learn.networks import QNetwork, grid_game_features, one_hot_game_features
+from deepcsrl.learn.networks import (
+    QNetwork,
+    grid_game_features,
+    one_hot_game_features,
+    product_features,
+)
 from deepcsrl.learn.replay import Batch
 from deepcsrl.logic import translate
 from deepcsrl.product import Discounts, build_product
@@ -130,6 +135,17 @@ def test_network_sums_one_embedding_per_feature():
     assert net(torch.tensor([0, 1, 2])).shape == (3, 2)
 
 
+def test_product_encoding_gives_every_product_state_its_own_embedding():
+    from deepcsrl.learn.networks import product_state_features
+
+    product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
+    env = BatchedProductEnv(product, 4, max_steps=20, seed=0)
+    features = product_state_features(env)
+    assert features.tolist() == [[p] for p in range(product.num_states)]
+    net = QNetwork(features, env.num_actions)
+    assert net.embedding.weight.shape[0] == product.num_states  # one row per product state
+
+
 def test_bad_configs_are_refused():
     with pytest.raises(ValueError, match="loss"):
         DeepConfig(loss="l1")
@@ -149,7 +165,8 @@ def test_learns_a_tiny_game_to_its_exact_optimum(n_step, relabel, action_gap):
                         relabel=relabel, action_gap=action_gap, hidden=32, buffer_size=20000,
                         batch_size=256, learning_starts=1000, learning_rate=3e-3,
                         gradient_steps=8, epsilon_start=0.5, epsilon_end=0.3)
-    learner = DeepLearner(env, config, one_hot_game_features(product.game.num_states), seed=0)
+    features = product_features(env, one_hot_game_features(product.game.num_states))
+    learner = DeepLearner(env, config, features, seed=0)
     env.reset()
     train_deep(env, config, learner)
     exact = solve_discounted(product)

@@ -41,7 +41,7 @@ import torch
 from torch import nn
 
 from deepcsrl.envs.batched import BatchedProductEnv
-from deepcsrl.learn.networks import QNetwork, product_features
+from deepcsrl.learn.networks import QNetwork
 from deepcsrl.learn.relabel import Relabeler
 from deepcsrl.learn.replay import Batch, ReplayBuffer
 from deepcsrl.learn.rollout import (
@@ -135,11 +135,14 @@ class DeepConfig:
 class DeepLearner:
     """Online and target networks, optimiser, replay buffer and counters of a run."""
 
-    def __init__(self, env: BatchedProductEnv, config: DeepConfig, game_features: np.ndarray,
+    def __init__(self, env: BatchedProductEnv, config: DeepConfig, features: torch.Tensor,
                  seed: int = 0) -> None:
+        """``features``: ``int64 [P, F]`` categorical features of every product state (see
+        :mod:`deepcsrl.learn.networks`: :func:`product_features` of a game encoding, or
+        :func:`product_state_features`)."""
         torch.manual_seed(seed)  # network initialisation
         self.config = config
-        features = product_features(env, game_features)
+        features = torch.as_tensor(features, dtype=torch.int64, device=env.device)
         self.network = QNetwork(features, env.num_actions, config.hidden,
                                 config.layers).to(env.device)
         self.target = copying.deepcopy(self.network).requires_grad_(False)

@@ -42,6 +42,12 @@ def product_features(env: BatchedProductEnv, game_features: np.ndarray) -> torch
     return torch.cat([game[env.game_state], env.dra_state[:, None], env.copy[:, None]], dim=1)
 
 
+def product_state_features(env: BatchedProductEnv) -> torch.Tensor:
+    """One feature per product state: its index (one embedding per product state, as a table has
+    one row; nothing is shared between DRA states or copies). ``int64 [P, 1]``."""
+    return torch.arange(env.num_states, device=env.device)[:, None]
+
+
 class QNetwork(nn.Module):
     """``state [B] → Q [B, A*]``: summed feature embeddings, then ``layers`` ReLU layers
     (defaults: :class:`~deepcsrl.learn.deep.DeepConfig`'s ``hidden`` and ``layers``).

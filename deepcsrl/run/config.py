@@ -15,7 +15,12 @@ from deepcsrl.exact import OptimumBounds
 from deepcsrl.experiment import ConfigError, Setup, build_setup, optimum
 from deepcsrl.learn import Learner
 from deepcsrl.learn.deep import DeepConfig, DeepLearner
-from deepcsrl.learn.networks import grid_game_features, one_hot_game_features
+from deepcsrl.learn.networks import (
+    grid_game_features,
+    one_hot_game_features,
+    product_features,
+    product_state_features,
+)
 from deepcsrl.learn.tabular import TabularConfig, TabularLearner
 from deepcsrl.options import build_config, check_range, check_ranges, coerce
 from deepcsrl.product import ProductGame
@@ -25,7 +30,7 @@ log = logging.getLogger("deepcsrl.training")
 
 AGENTS = {"tabular": TabularConfig, "deep": DeepConfig}
 """Agent name -> its config dataclass (each learner is a :class:`deepcsrl.learn.Learner`)."""
-ENCODINGS = ("one_hot", "grid")
+ENCODINGS = ("one_hot", "grid", "product")
 
 
 def agent_config(agent: DictConfig):
@@ -85,8 +90,12 @@ def new_learner(cfg: DictConfig, config, env: BatchedProductEnv, setup: Setup):
     encoding = cfg.agent.get("encoding", "one_hot")
     if encoding not in ENCODINGS:
         raise ConfigError(f"agent.encoding={encoding!r} is not one of {ENCODINGS}")
-    features = (grid_game_features(setup.grid.robot_cell, setup.grid.adversary_cell)
-                if encoding == "grid" else one_hot_game_features(setup.game.num_states))
+    if encoding == "product":
+        features = product_state_features(env)
+    else:
+        features = product_features(env, grid_game_features(
+            setup.grid.robot_cell, setup.grid.adversary_cell) if encoding == "grid"
+            else one_hot_game_features(setup.game.num_states))
     return DeepLearner(env, config, features, seed=int(cfg.seed))
 
 

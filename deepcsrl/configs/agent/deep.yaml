@@ -8,7 +8,8 @@ num_envs: 256            # plays stepped at once
 episode_length: 1000     # steps before truncation (not terminal); restarts in a random state
 n_step: 32               # steps per play per iteration; returns run on through greedy steps only
 relabel: true            # counterfactual relabeling: each game step also for every DRA state/copy
-encoding: one_hot        # one_hot (embedding of the game state) or grid (one per coordinate)
+encoding: one_hot        # one_hot (embedding of the game state), grid (one per coordinate), or
+                         # product (one per product state: nothing shared across DRA states)
 hidden: 64               # width of the MLP (64 x 1 layer learned faster per second than 128 x 2)
 layers: 1                # ReLU layers after the summed feature embeddings
 buffer_size: 1000000     # replay capacity in transitions (kept on the training device)
