@@ -26,10 +26,22 @@ def run(command, cwd, timeout=600, env=None):
     return result
 
 
+def _setuptools_builds_wheels() -> bool:
+    try:
+        import setuptools
+    except ImportError:
+        return False
+    version = tuple(int(part) for part in setuptools.__version__.split(".")[:2])
+    return version >= (70, 1)
+
+
 def test_wheel_installs_commands_that_run_from_anywhere(tmp_path):
     wheels = tmp_path / "wheels"
-    run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-w",
-         str(wheels), str(ROOT)], cwd=tmp_path)
+    # reuse this interpreter's setuptools when it can build (>= 70.1 has bdist_wheel built in);
+    # otherwise pip fetches the build backend pyproject.toml asks for
+    isolation = ["--no-build-isolation"] if _setuptools_builds_wheels() else []
+    run([sys.executable, "-m", "pip", "wheel", "--no-deps", *isolation, "-w", str(wheels),
+         str(ROOT)], cwd=tmp_path)
     wheel = next(wheels.glob("deepcsrl-*.whl"))
     venv = tmp_path / "venv"
     run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)], cwd=tmp_path)

@@ -85,6 +85,7 @@ def test_evaluations_keep_their_cadence_when_eval_every_is_shorter_than_logging(
     assert steps == sorted(set(steps)) and len(steps) >= 11  # every callback evaluates
 
 
+@pytest.mark.slow  # ~30 s (three runs); CI runs it after the default suite (.ci/run)
 def test_interrupted_and_resumed_equals_uninterrupted_and_times_add_up(tmp_path):
     long = [*TINY, "agent.num_envs=4096", "agent.total_steps=8000000", "train.log_every=2",
             "train.eval_every=1000000"]
