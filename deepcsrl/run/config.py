@@ -108,10 +108,14 @@ class Run:
     config: TabularConfig | DeepConfig
     setup: Setup
     bounds: OptimumBounds
-    product: ProductGame
     env: BatchedProductEnv
     learner: Learner
     saved: dict | None
+
+    @property
+    def product(self) -> ProductGame:
+        """The product the learner plays: the optimum's, at the configured discounts."""
+        return self.bounds.product
 
 
 def build_run(cfg: DictConfig, out_dir: Path) -> Run:
@@ -141,4 +145,4 @@ def build_run(cfg: DictConfig, out_dir: Path) -> Run:
         env.elapsed = saved["env_elapsed"].to(device)
         env.generator.set_state(saved["generator"])
         log.info("resumed from %s at %d env steps", out_dir / "checkpoint.pt", learner.env_steps)
-    return Run(config, setup, bounds, product, env, learner, saved)
+    return Run(config, setup, bounds, env, learner, saved)
