@@ -20,3 +20,8 @@ class AutomatonError(DeepCSRLError, ValueError):
 
 class HOAError(AutomatonError):
     """An HOA file or text that does not parse."""
+
+
+class SolverError(RuntimeError):
+    """The exact module could not compute a result (a linear solve or an iteration that does
+    not converge). Not caused by bad input; a training run logs it and goes on."""

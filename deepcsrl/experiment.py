@@ -18,10 +18,11 @@ from omegaconf import DictConfig, OmegaConf
 
 from deepcsrl.errors import DeepCSRLError
 from deepcsrl.exact import OptimumBounds, optimum_bounds
+from deepcsrl.exact.cache import OptimumCache
 from deepcsrl.games import GridGame, adversary_family_map, adversary_game, load_map, robust_game
 from deepcsrl.games.grid import OBSTACLE
 from deepcsrl.logic import Translation, translate_with_candidates
-from deepcsrl.product import Discounts, ProductGame
+from deepcsrl.product import Discounts, ProductGame, build_product
 
 log = logging.getLogger(__name__)
 
@@ -158,10 +159,24 @@ def optimum(cfg: DictConfig, setup: Setup) -> OptimumBounds:
     """Certified bounds on the optimum of the configured experiment (``solve.*`` options): the
     configured discounts first, then each tighter setting, until the bounds meet. Shows progress
     per discount setting (a bar on a terminal, log lines elsewhere): a large product takes
-    minutes, and the exact module logs each strategy-iteration round of a long solve."""
+    minutes, and the exact module logs each strategy-iteration round of a long solve. Read from
+    ``solve.cache_dir`` when these inputs were solved before (:mod:`deepcsrl.exact.cache`)."""
     from deepcsrl.run.progress import Progress
 
     schedule = discount_schedule(cfg)
+    tolerance = float(cfg.solve.tolerance)
+    folder = cache_dir(cfg)
+    cache = OptimumCache(folder) if folder is not None else None
+    if cache is not None:
+        path = cache.path(setup.game, setup.automaton, schedule, tolerance)
+        if path.exists():
+            product = build_product(setup.game, setup.automaton, schedule[0],
+                                    max_states=setup.max_product_states)
+            bounds = cache.load(path, product)
+            if bounds is not None:
+                log.info("exact optimum read from the cache %s (solved before in %.1f s)", path,
+                         sum(a.seconds for a in bounds.attempts))
+                return bounds
     log.info("solving for the exact optimum (up to %d discount settings)", len(schedule))
     progress = Progress(len(schedule), every_s=0.0, unit="discount settings")
     done = []
@@ -172,8 +187,17 @@ def optimum(cfg: DictConfig, setup: Setup) -> OptimumBounds:
                         seconds=f"{attempt.seconds:.1f}", bounds_gap=f"{attempt.gap:.2e}")
 
     try:
-        return optimum_bounds(setup.game, setup.automaton, schedule,
-                              max_states=setup.max_product_states,
-                              tolerance=float(cfg.solve.tolerance), on_attempt=report)
+        bounds = optimum_bounds(setup.game, setup.automaton, schedule,
+                                max_states=setup.max_product_states, tolerance=tolerance,
+                                on_attempt=report)
     finally:
         progress.close()
+    if cache is not None:
+        cache.save(path, bounds)
+    return bounds
+
+
+def cache_dir(cfg: DictConfig) -> Path | None:
+    """``solve.cache_dir`` with ``~`` expanded; None (no cache) when it is null or empty."""
+    folder = cfg.solve.get("cache_dir")
+    return Path(str(folder)).expanduser() if folder else None

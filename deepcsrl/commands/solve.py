@@ -14,7 +14,6 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from deepcsrl.configs import CONFIG_MODULE
-from deepcsrl.exact import certified_probability
 from deepcsrl.experiment import (
     build_setup,
     configured_discounts_check,
@@ -66,6 +65,7 @@ def solve(cfg: DictConfig, out_dir: str | Path) -> dict:
             for a in bounds.attempts
         ],
         "certified_by": list(bounds.certified_by.as_tuple()) if bounds.certified_by else None,
+        "cached_from": bounds.cached_from,
         "exact": bounds.exact,
         "gap": bounds.gap,
         "configured_discounts_optimal": configured_discounts_check(
@@ -84,7 +84,7 @@ def solve(cfg: DictConfig, out_dir: str | Path) -> dict:
         },
     }
     write_json(out_dir / "solution.json", summary)
-    values = certified_probability(product, shown.solution.strategy)
+    values = shown.lower  # the certified probability of the strategy shown (nan at dummies)
     panels = plot_grid_strategy(
         setup.grid, product, shown.solution.strategy, values, out_dir / "strategy.png",
         title=f"{cfg.spec.formula}\ncertified optimum at start: {bounds.lower[start]:.4f}")
@@ -119,6 +119,8 @@ def describe_solution(summary: dict) -> str:
     lines.append(f"configured discounts' strategy optimal: at start {check['at_start']}, "
                  f"on the grid {check['on_grid']} (max gap {check['max_grid_gap']:.2e}), "
                  f"everywhere {check['everywhere']} (max gap {check['max_gap']:.2e})")
+    if s.get("cached_from"):
+        lines.append(f"cached       {s['cached_from']} (seconds above: the first solve's)")
     lines.append(f"seconds      {s['seconds']:.2f}")
     return "\n".join(lines)
 

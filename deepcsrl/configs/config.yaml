@@ -33,6 +33,9 @@ solve:
   tighter_discounts:
     - [0.999, 0.999999, 0.999999999]
   tolerance: 1.0e-9    # lower and upper bound closer than this count as equal
+  # Solved optima are kept here, one file per content key (game and automaton arrays, discounts,
+  # tolerance), and reused by solve and train; null: always solve. Safe to delete.
+  cache_dir: ${oc.env:DEEPCSRL_CACHE_DIR,'~/.cache/deepcsrl'}
 
 train:
   eval_every: ${agent.eval_every}  # env steps between certifications of the greedy strategy

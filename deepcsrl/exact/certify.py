@@ -258,6 +258,8 @@ class OptimumBounds:
             strategy found, ``upper`` holds against every controller strategy.
         attempts: every discount setting tried, in order.
         certified_by: the discounts whose discounted-optimal strategy closed the gap, or None.
+        cached_from: the cache file these bounds were read from (None: solved in this process;
+            see :mod:`deepcsrl.exact.cache`).
     """
 
     product: ProductGame
@@ -265,6 +267,7 @@ class OptimumBounds:
     upper: np.ndarray
     attempts: list[BoundsAttempt] = field(default_factory=list)
     certified_by: Discounts | None = None
+    cached_from: str | None = None
 
     @property
     def exact(self) -> bool:

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse import csr_matrix
 
+from deepcsrl.errors import SolverError
 from deepcsrl.exact import linear
 from deepcsrl.games.game import CONTROLLER
 from deepcsrl.product import ProductGame
@@ -111,7 +112,7 @@ def solve_discounted(product: ProductGame, tolerance: float = 1e-11, warm_sweeps
         # environment: policy iteration for its best response to the controller's strategy
         while True:
             if solves >= max_iterations:
-                raise RuntimeError(f"strategy iteration did not converge in {solves} solves")
+                raise SolverError(f"strategy iteration did not converge in {solves} solves")
             values = evaluate_strategy(product, strategy, guess=values)
             solves += 1
             q = q_values(product, values)

@@ -17,6 +17,8 @@ from scipy.sparse import csr_matrix, identity
 from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import bicgstab, spsolve
 
+from deepcsrl.errors import SolverError
+
 log = logging.getLogger(__name__)
 
 RESIDUAL = 2e-15
@@ -49,7 +51,7 @@ def solve_block(matrix: csr_matrix, rhs: np.ndarray, guess: np.ndarray | None = 
     accepted (:data:`RELAXED_RESIDUAL`, or with a warning :data:`LAST_RESORT_RESIDUAL`).
 
     Raises:
-        RuntimeError: a system too large for LU on which BiCGSTAB does not converge.
+        SolverError: a system too large for LU on which BiCGSTAB does not converge.
     """
     n = matrix.shape[0]
     if n < ITERATIVE_FROM:
@@ -75,7 +77,7 @@ def solve_block(matrix: csr_matrix, rhs: np.ndarray, guess: np.ndarray | None = 
     if best_residual <= LAST_RESORT_RESIDUAL:
         log.warning("sparse solve of %d unknowns: relative residual %.1e only", n, best_residual)
         return best
-    raise RuntimeError(f"sparse solve of {n} unknowns did not converge (relative residual "
+    raise SolverError(f"sparse solve of {n} unknowns did not converge (relative residual "
                        f"{best_residual:.1e}); too large for a direct solve")
 
 

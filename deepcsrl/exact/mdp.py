@@ -14,6 +14,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
+from deepcsrl.errors import SolverError
 from deepcsrl.exact import linear
 from deepcsrl.graphs import reachable
 
@@ -152,4 +153,4 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
         if not better.any():
             return values, strategy
         strategy = np.where(better, q.argmax(axis=1), strategy)
-    raise RuntimeError("max_reachability: policy iteration did not converge")
+    raise SolverError("max_reachability: policy iteration did not converge")

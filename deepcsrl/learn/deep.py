@@ -146,7 +146,7 @@ class DeepLearner:
         self.network = QNetwork(features, env.num_actions, config.hidden,
                                 config.layers).to(env.device)
         self.target = copying.deepcopy(self.network).requires_grad_(False)
-        self.optimizer = torch.optim.Adam(self.network.parameters(), lr=config.learning_rate)
+        self.optimizer = adam(self.network.parameters(), config.learning_rate)
         self.buffer = ReplayBuffer(config.buffer_size, env.num_actions, env.device)
         self.generator = torch.Generator(device=env.device)  # minibatch sampling
         self.generator.manual_seed(seed + 1)
@@ -192,6 +192,17 @@ class DeepLearner:
         self.buffer.load_state_dict(saved["buffer"])
         self.generator.set_state(saved["generator"])
         self.env_steps, self.gradient_steps = int(saved["env_steps"]), int(saved["gradient_steps"])
+
+
+def adam(parameters, learning_rate: float) -> torch.optim.Adam:
+    """Adam, fused into one kernel per step where torch has it (CPU from torch 2.4, CUDA): the
+    update of a dense embedding table is memory-bound, and as separate kernels it took 2.3x
+    (2,840 rows) to 6x (37,268 rows) longer on one CPU core."""
+    parameters = list(parameters)
+    try:
+        return torch.optim.Adam(parameters, lr=learning_rate, fused=True)
+    except (RuntimeError, ValueError):  # older torch, or a device without the fused kernel
+        return torch.optim.Adam(parameters, lr=learning_rate)
 
 
 def n_step_transitions(rewards, discounts, states, next_states, greedy_taken, cut,

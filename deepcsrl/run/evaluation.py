@@ -8,17 +8,21 @@ exact discounted Q-values; and certifies the mixed strategy at each of
 
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from deepcsrl.envs import BatchedProductEnv
+from deepcsrl.errors import SolverError
 from deepcsrl.exact import OptimumBounds, certified_probability
 from deepcsrl.exact import q_values as exact_q_values
 from deepcsrl.exact.diagnose import diagnose_strategy
 from deepcsrl.experiment import Setup, grid_table
 from deepcsrl.product import ProductGame
+
+log = logging.getLogger("deepcsrl.training")
 
 
 def grid_mean(table) -> float:
@@ -44,6 +48,8 @@ class Evaluation:
     worst_gap: float
     mixed: dict
     seconds: float
+    error: str | None = None
+    """Why the exact module could not certify this strategy (then the numbers are nan)."""
 
 
 class Evaluator:
@@ -59,18 +65,36 @@ class Evaluator:
         self.optimum_grid_mean = grid_mean(self.optimum_grid)
 
     def __call__(self, learner, env: BatchedProductEnv) -> Evaluation:
+        """Certify ``learner``'s strategy. A strategy the exact module cannot evaluate
+        (:class:`~deepcsrl.errors.SolverError`) gives an evaluation with ``error`` set and nan
+        numbers, logged: a run never ends because one certification failed."""
         started = time.perf_counter()
         product = self.product
         greedy = learner.strategy(env)
         strategy = learner.strategy(env, self.tolerance) if self.tolerance > 0 else greedy
-        certified = certified_probability(product, strategy)
-        table = grid_table(self.setup.grid, product, certified)
         diagnosis = diagnose_strategy(product, greedy, self.exact_q)
-        mixed = {str(tau): float(certified_probability(product, learner.strategy(env, tau))[
-            product.start]) for tau in self.report_tolerances}
+        try:
+            certified, error = certified_probability(product, strategy), None
+        except SolverError as failure:
+            log.error("could not certify the strategy at %s env steps: %s",
+                      f"{learner.env_steps:,}", failure)
+            certified = np.full(product.num_states, np.nan)
+            error = f"{type(failure).__name__}: {failure}"
+        table = grid_table(self.setup.grid, product, certified)  # None cells where nan
+        mixed = {} if error else {str(tau): self._mixed(learner, env, tau)
+                                  for tau in self.report_tolerances}
         return Evaluation(learner.env_steps, strategy, certified, float(certified[product.start]),
                           table, grid_mean(table), diagnosis.wrong_states, diagnosis.worst_gap,
-                          mixed, time.perf_counter() - started)
+                          mixed, time.perf_counter() - started, error)
+
+    def _mixed(self, learner, env: BatchedProductEnv, tau: float) -> float:
+        """Certified probability at the start of the mixed strategy at ``tau`` (nan on failure)."""
+        try:
+            return float(certified_probability(self.product, learner.strategy(env, tau))[
+                self.product.start])
+        except SolverError as error:
+            log.error("could not certify the mixed strategy (tolerance %s): %s", tau, error)
+            return float("nan")
 
 
 @dataclass
@@ -88,7 +112,8 @@ class Record:
                              "certified_grid_mean": evaluation.grid_mean,
                              "wrong_states": evaluation.wrong_states,
                              "worst_gap": evaluation.worst_gap,
-                             "mixed_certified_probability": evaluation.mixed})
+                             "mixed_certified_probability": evaluation.mixed,
+                             **({"error": evaluation.error} if evaluation.error else {})})
         if may_be_best and evaluation.start > self.best["certified_probability"]:
             self.best = {"certified_probability": evaluation.start,
                          "env_steps": evaluation.env_steps,

@@ -51,7 +51,7 @@ def plot_sweep_curves(groups: Mapping[str, Sequence[Mapping]], path: str | os.Pa
         if length == 0:
             continue
         values = np.array([[h["certified_probability"] for h in r["history"][:length]]
-                           for r in runs])  # [seeds, evaluations]
+                           for r in runs], dtype=float)  # [seeds, evaluations]; failed: nan
         steps = np.array([h["env_steps"] for h in runs[0]["history"][:length]])
         # wall time of each evaluation: its share of the run's learning time (steps are even)
         seconds = np.mean([np.array([h["env_steps"] for h in r["history"][:length]])

@@ -1,0 +1,44 @@
+"""A certification that the exact module cannot compute never ends a run: it is logged, marked in
+``history`` and the run goes on (the solver failure is simulated; real ones happen on large
+products, e.g. an ill-conditioned linear solve)."""
+
+import json
+import logging
+
+import numpy as np
+
+import deepcsrl.run.evaluation as evaluation
+from deepcsrl.configs import compose
+from deepcsrl.errors import SolverError
+from deepcsrl.training import train
+
+TINY = ["+exp=robust", "agent=tabular", "agent.total_steps=120000", "agent.num_envs=256",
+        "train.log_every=10", "train.eval_every=50000", "seed=3",
+        "train.report_tolerances=[0.001]"]
+
+
+def test_a_failed_certification_is_marked_and_the_run_goes_on(tmp_path, monkeypatch, caplog):
+    certify = evaluation.certified_probability
+    calls = []
+
+    def flaky(product, strategy):
+        calls.append(np.ndim(strategy))
+        if len([c for c in calls if c == 1]) == 2 and np.ndim(strategy) == 1:
+            raise SolverError("sparse solve of 7 unknowns did not converge (simulated)")
+        return certify(product, strategy)
+
+    monkeypatch.setattr(evaluation, "certified_probability", flaky)
+    with caplog.at_level(logging.ERROR):
+        result = train(compose(TINY), tmp_path)
+    history = result["history"]
+    assert len(history) == 3 and result["finished"]
+    failed = history[1]
+    assert failed["error"] == "SolverError: sparse solve of 7 unknowns did not converge " \
+                              "(simulated)"
+    assert np.isnan(failed["certified_probability"]) and failed["mixed_certified_probability"] == {}
+    assert "error" not in history[0] and "error" not in history[2]
+    assert history[2]["certified_probability"] == result["start"]["certified_probability"] >= 0
+    assert "could not certify the strategy at" in caplog.text
+    written = json.loads((tmp_path / "train_result.json").read_text())
+    assert written["history"][1]["certified_probability"] is None  # JSON has no nan
+    assert (tmp_path / "curve.png").stat().st_size > 0
