@@ -117,11 +117,11 @@ def discount_schedule(cfg: DictConfig) -> list[Discounts]:
     return schedule
 
 
-def grid_table(grid: GridGame, product: ProductGame, values: np.ndarray,
-               dra_state: int | None = None, copy: int = 0) -> list[list[float | None]]:
-    """rows × cols table of ``values`` with the robot in each cell, the DRA in ``dra_state``
-    (default initial), the given copy, and (adversary game) the adversary at its start cell.
-    ``None`` for obstacles and states outside the product."""
+def grid_indices(grid: GridGame, product: ProductGame, dra_state: int | None = None,
+                 copy: int = 0) -> list[list[int | None]]:
+    """rows × cols table of product state indices with the robot in each cell, the DRA in
+    ``dra_state`` (default initial), the given copy, and (adversary game) the adversary at its
+    start cell. ``None`` for obstacles and states outside the product."""
     q = product.automaton.initial if dra_state is None else dra_state
     adversary = (tuple(grid.adversary_cell[grid.game.start]) if grid.dynamics == "adversary"
                  else None)
@@ -129,13 +129,19 @@ def grid_table(grid: GridGame, product: ProductGame, values: np.ndarray,
     for r in range(grid.map.rows):
         row = []
         for c in range(grid.map.cols):
-            if grid.map.kinds[r][c] == OBSTACLE:
-                row.append(None)
-                continue
-            p = product.encode(grid.state((r, c), adversary), q, copy)
-            row.append(None if p < 0 or not np.isfinite(values[p]) else float(values[p]))
+            p = (-1 if grid.map.kinds[r][c] == OBSTACLE
+                 else product.encode(grid.state((r, c), adversary), q, copy))
+            row.append(None if p < 0 else int(p))
         table.append(row)
     return table
+
+
+def grid_table(grid: GridGame, product: ProductGame, values: np.ndarray,
+               dra_state: int | None = None, copy: int = 0) -> list[list[float | None]]:
+    """:func:`grid_indices`' table of ``values``: ``None`` for obstacles, states outside the
+    product and non-finite values."""
+    return [[None if p is None or not np.isfinite(values[p]) else float(values[p]) for p in row]
+            for row in grid_indices(grid, product, dra_state, copy)]
 
 
 def configured_discounts_check(grid: GridGame, bounds, tolerance: float) -> dict:

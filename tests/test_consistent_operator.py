@@ -11,7 +11,7 @@ bootstraps from ``Q(x, a)`` instead of ``V(x)``.
 import numpy as np
 import pytest
 from case_studies import case_study
-from test_exact_storm import random_game
+from random_games import random_game
 
 from deepcsrl.exact import certified_probability, q_values, solve_discounted
 from deepcsrl.games import CONTROLLER, load_map, robust_game

@@ -36,7 +36,7 @@ import numpy as np
 
 from deepcsrl.errors import DeepCSRLError
 from deepcsrl.exact.discounted import DiscountedSolution, solve_discounted
-from deepcsrl.exact.mdp import MDP, end_components, max_reachability
+from deepcsrl.exact.mdp import MDP, end_components, max_reachability, reachable_from, restrict
 from deepcsrl.games.game import CONTROLLER, ENVIRONMENT, StochasticGame
 from deepcsrl.logic.automaton import RabinAutomaton
 from deepcsrl.product import DEFAULT_MAX_STATES, Discounts, ProductGame, build_product
@@ -172,17 +172,24 @@ def _mixed_controller_mdp(product: ProductGame, distribution: np.ndarray) -> MDP
     return MDP(successors, probabilities, fix_strategy(product, kept, CONTROLLER))
 
 
-def certified_probability(product: ProductGame, strategy: np.ndarray) -> np.ndarray:
+def certified_probability(product: ProductGame, strategy: np.ndarray,
+                          sources: np.ndarray | None = None) -> np.ndarray:
     """Worst-case probability of satisfying the formula under a controller strategy.
 
     Args:
         strategy: pure, ``int [P]``: the controller's action at each of its states; or
             randomized, ``float [P, A*]``: a distribution over each controller state's actions
             (see :func:`check_distribution`). Entries at environment states are ignored.
+        sources: product states (indices) to certify; None: all. The probability at a state
+            depends only on the states that the strategy (and any environment move) can reach
+            from it, so only that sub-game is solved (exact, not an approximation), which is
+            what makes certification cheap when the strategy keeps to a small part of a large
+            product.
 
     Returns:
         ``float64 [P]``: from each product state, the minimum over all environment strategies
-        (with any memory) of the probability that the play satisfies the formula.
+        (with any memory) of the probability that the play satisfies the formula; ``nan`` at
+        states not reachable from ``sources``.
     """
     controller = product.owner == CONTROLLER
     if np.ndim(strategy) == 2:
@@ -195,11 +202,20 @@ def certified_probability(product: ProductGame, strategy: np.ndarray) -> np.ndar
         mdp = MDP(product.successors, product.probabilities,
                   fix_strategy(product, strategy, CONTROLLER))
     steps = ~product.is_dummy & ~(controller & switches)
+    fin, inf = product.fin & steps[:, None], product.inf & steps[:, None]
+    if sources is None:
+        keep = np.ones(product.num_states, dtype=bool)
+    else:
+        start = np.zeros(product.num_states, dtype=bool)
+        start[np.asarray(sources, dtype=np.int64)] = True
+        keep = reachable_from(mdp, start)
+        mdp, fin, inf = restrict(mdp, keep), fin[keep], inf[keep]
     # the environment maximizes the Streett complement ∀i: Inf(C_i) | Fin(B_i)
-    target = streett_winning_components(mdp, product.fin & steps[:, None],
-                                        product.inf & steps[:, None])
+    target = streett_winning_components(mdp, fin, inf)
     environment_wins, _ = max_reachability(mdp, target)
-    return np.clip(1.0 - environment_wins, 0.0, 1.0)
+    certified = np.full(product.num_states, np.nan)
+    certified[keep] = np.clip(1.0 - environment_wins, 0.0, 1.0)
+    return certified
 
 
 def best_response_probability(product: ProductGame, strategy: np.ndarray) -> np.ndarray:

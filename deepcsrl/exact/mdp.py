@@ -86,6 +86,19 @@ def reachable_from(mdp: MDP, sources: np.ndarray) -> np.ndarray:
     return reachable(mdp.num_states, edge_sources, edge_targets, np.flatnonzero(sources))
 
 
+def restrict(mdp: MDP, keep: np.ndarray) -> MDP:
+    """The sub-MDP on the states ``keep`` (``bool [n]``, closed under the successors of the
+    available actions), renumbered in order (state ``np.flatnonzero(keep)[j]`` becomes ``j``);
+    unavailable actions keep no successors."""
+    position = np.cumsum(keep) - 1  # new index of each kept state
+    successors, mask = mdp.successors[keep], mdp.mask[keep]
+    used = (mdp.probabilities[keep] > 0) & mask[:, :, None]
+    if not keep[successors[used]].all():
+        raise ValueError("restrict: the kept states are not closed under their successors")
+    return MDP(np.where(used, position[successors], 0),
+               np.where(used, mdp.probabilities[keep], 0.0), mask)
+
+
 def _distance_to(mdp: MDP, target: np.ndarray) -> np.ndarray:
     """Fewest steps from each state to ``target`` over the graph (``inf`` where unreachable)."""
     n = mdp.num_states

@@ -1,8 +1,9 @@
 """Evaluation of a learner's strategy against the exact game, and the record of evaluations.
 
 Every evaluation certifies the run's strategy (greedy, or tolerance-mixed with
-``train.tolerance`` > 0) exactly, on every product state; diagnoses the greedy one against the
-exact discounted Q-values; and certifies the mixed strategy at each of
+``train.tolerance`` > 0) exactly at the start and the grid table's states, solving only the
+sub-game the strategy can reach from them (``certified`` is nan elsewhere); diagnoses the greedy
+one against the exact discounted Q-values; and certifies the mixed strategy at each of
 ``train.report_tolerances``. The exact module judges strategies here; it never picks one.
 """
 
@@ -19,7 +20,7 @@ from deepcsrl.errors import SolverError
 from deepcsrl.exact import OptimumBounds, certified_probability
 from deepcsrl.exact import q_values as exact_q_values
 from deepcsrl.exact.diagnose import diagnose_strategy
-from deepcsrl.experiment import Setup, grid_table
+from deepcsrl.experiment import Setup, grid_indices, grid_table
 from deepcsrl.product import ProductGame
 
 log = logging.getLogger("deepcsrl.training")
@@ -34,7 +35,8 @@ def grid_mean(table) -> float:
 @dataclass
 class Evaluation:
     """One certified strategy: ``strategy`` ``int [P]`` or ``float [P, A*]``, ``certified``
-    ``float [P]`` (its certified probability at every state), ``start`` and the ``grid`` table at
+    ``float [P]`` (its certified probability at the states it reaches from the evaluated ones,
+    nan elsewhere), ``start`` and the ``grid`` table at
     the start state's DRA state and copy, the diagnosis of the greedy strategy, ``mixed``
     (certified at the start per reported tolerance) and the wall ``seconds`` it took."""
 
@@ -63,6 +65,10 @@ class Evaluator:
         self.optimum = float(bounds.lower[bounds.product.start])
         self.optimum_grid = grid_table(setup.grid, bounds.product, bounds.lower)
         self.optimum_grid_mean = grid_mean(self.optimum_grid)
+        # what an evaluation reports: the start and the grid table's states; certifying only
+        # what the strategy can reach from them is exact there and cheaper on large products
+        cells = [p for row in grid_indices(setup.grid, product) for p in row if p is not None]
+        self.sources = np.unique(np.array([product.start, *cells], dtype=np.int64))
 
     def __call__(self, learner, env: BatchedProductEnv) -> Evaluation:
         """Certify ``learner``'s strategy. A strategy the exact module cannot evaluate
@@ -74,7 +80,7 @@ class Evaluator:
         strategy = learner.strategy(env, self.tolerance) if self.tolerance > 0 else greedy
         diagnosis = diagnose_strategy(product, greedy, self.exact_q)
         try:
-            certified, error = certified_probability(product, strategy), None
+            certified, error = certified_probability(product, strategy, self.sources), None
         except SolverError as failure:
             log.error("could not certify the strategy at %s env steps: %s",
                       f"{learner.env_steps:,}", failure)
@@ -90,8 +96,8 @@ class Evaluator:
     def _mixed(self, learner, env: BatchedProductEnv, tau: float) -> float:
         """Certified probability at the start of the mixed strategy at ``tau`` (nan on failure)."""
         try:
-            return float(certified_probability(self.product, learner.strategy(env, tau))[
-                self.product.start])
+            return float(certified_probability(self.product, learner.strategy(env, tau),
+                                               [self.product.start])[self.product.start])
         except SolverError as error:
             log.error("could not certify the mixed strategy (tolerance %s): %s", tau, error)
             return float("nan")
