@@ -86,9 +86,10 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
         figures.curve(record.history, f"{cfg.agent.name}, seed {cfg.seed}")
         if cfg.train.figure_every_eval:
             scalars.image("eval/strategy", figures.strategy_path, result.env_steps)
-        log.info("evaluation at %s env steps: certified %.4f at the start (optimum %.4f), grid "
-                 "mean %.4f, %d wrong states (%.1f s)", f"{result.env_steps:,}", result.start,
-                 evaluator.optimum, result.grid_mean, result.wrong_states, result.seconds)
+        log.info("evaluation at %s env steps: certified %.4f at the start (optimum %s), grid "
+                 "mean %.4f, %s wrong states (%.1f s)", f"{result.env_steps:,}", result.start,
+                 "unknown" if bounds is None else f"{evaluator.optimum:.4f}", result.grid_mean,
+                 "?" if result.wrong_states is None else result.wrong_states, result.seconds)
         return result
 
     def on_iteration(current, stats: dict) -> bool:
@@ -139,7 +140,7 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
         final = evaluator(learner, env)
     result = {
         "agent": cfg.agent.name,
-        "configured_discounts_optimal": configured_discounts_check(
+        "configured_discounts_optimal": None if bounds is None else configured_discounts_check(
             run.setup.grid, bounds, float(cfg.solve.tolerance)),
         "env_steps": learner.env_steps,
         "seconds": seconds,
@@ -151,7 +152,8 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
         "diverged": stop_rule.diverged,
         "discounts": dict(zip(("gamma_c", "gamma_b", "gamma"), run.setup.discounts.as_tuple())),
         "start": {"certified_probability": final.start, "optimum_lower": evaluator.optimum,
-                  "optimum_upper": float(bounds.upper[bounds.product.start]),
+                  "optimum_upper": (float("nan") if bounds is None
+                                    else float(bounds.upper[bounds.product.start])),
                   "q_value": q_start(learner)},
         "best": record.best,
         "strategy": {"tolerance": evaluator.tolerance, "wrong_states": final.wrong_states,

@@ -47,6 +47,9 @@ train:
   resume: false               # continue from the run dir's checkpoint.pt
   overwrite: false            # start afresh in a run dir that already holds a run's results
   stop_after_steps: null      # stop early (as if interrupted) after this many env steps
+  optimum: solve              # solve: the exact optimum first (cached in solve.cache_dir), to judge
+                              # the learned strategies against; skip: train without it (every
+                              # strategy is still certified; the optimum is reported unknown)
   figure_every_eval: true     # add the strategy figure to TensorBoard at every evaluation
   tolerance: 0.0              # 0: the run's strategy is the greedy one; > 0: the controller mixes
                               # uniformly over game actions within tolerance*|max Q| of the best

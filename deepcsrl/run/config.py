@@ -23,7 +23,7 @@ from deepcsrl.learn.networks import (
 )
 from deepcsrl.learn.tabular import TabularConfig, TabularLearner
 from deepcsrl.options import build_config, check_range, check_ranges, coerce
-from deepcsrl.product import ProductGame
+from deepcsrl.product import ProductGame, build_product
 from deepcsrl.run.checkpoints import check_run_dir
 
 log = logging.getLogger("deepcsrl.training")
@@ -31,6 +31,7 @@ log = logging.getLogger("deepcsrl.training")
 AGENTS = {"tabular": TabularConfig, "deep": DeepConfig}
 """Agent name -> its config dataclass (each learner is a :class:`deepcsrl.learn.Learner`)."""
 ENCODINGS = ("one_hot", "grid", "product")
+OPTIMUM_CHOICES = ("solve", "skip")
 
 
 def agent_config(agent: DictConfig):
@@ -77,6 +78,8 @@ def check_train_options(cfg: DictConfig) -> None:
                         0, 1, "()")
     except ValueError as error:
         raise ConfigError(str(error)) from None
+    if cfg.train.get("optimum", "solve") not in OPTIMUM_CHOICES:
+        raise ConfigError(f"train.optimum={cfg.train.optimum!r} is not one of {OPTIMUM_CHOICES}")
     try:
         torch.device(cfg.device)
     except RuntimeError:
@@ -102,20 +105,17 @@ def new_learner(cfg: DictConfig, config, env: BatchedProductEnv, setup: Setup):
 @dataclass
 class Run:
     """What a train run is built from its config: the agent's config dataclass, the model side
-    (setup, optimum bounds, the product learned on), the environment and the learner (both
-    restored when resuming), and the checkpoint resumed from (``saved``, or None)."""
+    (setup, the product learned on, at the configured discounts, and the optimum's bounds, None
+    with ``train.optimum=skip``), the environment and the learner (both restored when resuming),
+    and the checkpoint resumed from (``saved``, or None)."""
 
     config: TabularConfig | DeepConfig
     setup: Setup
-    bounds: OptimumBounds
+    product: ProductGame
+    bounds: OptimumBounds | None
     env: BatchedProductEnv
     learner: Learner
     saved: dict | None
-
-    @property
-    def product(self) -> ProductGame:
-        """The product the learner plays: the optimum's, at the configured discounts."""
-        return self.bounds.product
 
 
 def build_run(cfg: DictConfig, out_dir: Path) -> Run:
@@ -133,8 +133,15 @@ def build_run(cfg: DictConfig, out_dir: Path) -> Run:
     config = agent_config(cfg.agent)
     saved = check_run_dir(cfg, out_dir)
     setup = build_setup(cfg)
-    bounds = optimum(cfg, setup)  # the exact optimum, to judge the learned strategy against
-    product = bounds.product  # at the configured discounts: the game the learner plays
+    if cfg.train.get("optimum", "solve") == "solve":
+        bounds = optimum(cfg, setup)  # the exact optimum, to judge the learned strategy against
+        product = bounds.product  # at the configured discounts: the game the learner plays
+    else:
+        bounds = None
+        product = build_product(setup.game, setup.automaton, setup.discounts,
+                                max_states=setup.max_product_states)
+        log.info("train.optimum=skip: training without the exact optimum (strategies are "
+                 "certified, the optimum is unknown)")
     env = BatchedProductEnv(product, config.num_envs, config.episode_length, random_start=True,
                             device=device, seed=int(cfg.seed))
     learner = new_learner(cfg, config, env, setup)
@@ -145,4 +152,4 @@ def build_run(cfg: DictConfig, out_dir: Path) -> Run:
         env.elapsed = saved["env_elapsed"].to(device)
         env.generator.set_state(saved["generator"])
         log.info("resumed from %s at %d env steps", out_dir / "checkpoint.pt", learner.env_steps)
-    return Run(config, setup, bounds, env, learner, saved)
+    return Run(config, setup, product, bounds, env, learner, saved)

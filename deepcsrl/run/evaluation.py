@@ -37,7 +37,8 @@ class Evaluation:
     """One certified strategy: ``strategy`` ``int [P]`` or ``float [P, A*]``, ``certified``
     ``float [P]`` (its certified probability at the states it reaches from the evaluated ones,
     nan elsewhere), ``start`` and the ``grid`` table at
-    the start state's DRA state and copy, the diagnosis of the greedy strategy, ``mixed``
+    the start state's DRA state and copy, the diagnosis of the greedy strategy (None and nan
+    without the optimum), ``mixed``
     (certified at the start per reported tolerance) and the wall ``seconds`` it took."""
 
     env_steps: int
@@ -46,7 +47,7 @@ class Evaluation:
     start: float
     grid: list
     grid_mean: float
-    wrong_states: int
+    wrong_states: int | None
     worst_gap: float
     mixed: dict
     seconds: float
@@ -55,16 +56,21 @@ class Evaluation:
 
 
 class Evaluator:
-    """Certifies learners' strategies on ``product`` against the optimum in ``bounds``."""
+    """Certifies learners' strategies on ``product`` against the optimum in ``bounds`` (None:
+    the optimum is unknown, nan, and the greedy strategy is not diagnosed)."""
 
-    def __init__(self, setup: Setup, product: ProductGame, bounds: OptimumBounds,
+    def __init__(self, setup: Setup, product: ProductGame, bounds: OptimumBounds | None,
                  tolerance: float = 0.0, report_tolerances=()) -> None:
         self.setup, self.product, self.bounds = setup, product, bounds
         self.tolerance, self.report_tolerances = float(tolerance), list(report_tolerances)
-        self.exact_q = exact_q_values(bounds.product, bounds.attempts[0].solution.values)
-        self.optimum = float(bounds.lower[bounds.product.start])
-        self.optimum_grid = grid_table(setup.grid, bounds.product, bounds.lower)
-        self.optimum_grid_mean = grid_mean(self.optimum_grid)
+        if bounds is None:
+            self.exact_q, self.optimum, self.optimum_grid = None, float("nan"), None
+            self.optimum_grid_mean = float("nan")
+        else:
+            self.exact_q = exact_q_values(bounds.product, bounds.attempts[0].solution.values)
+            self.optimum = float(bounds.lower[bounds.product.start])
+            self.optimum_grid = grid_table(setup.grid, bounds.product, bounds.lower)
+            self.optimum_grid_mean = grid_mean(self.optimum_grid)
         # what an evaluation reports: the start and the grid table's states; certifying only
         # what the strategy can reach from them is exact there and cheaper on large products
         cells = [p for row in grid_indices(setup.grid, product) for p in row if p is not None]
@@ -78,7 +84,8 @@ class Evaluator:
         product = self.product
         greedy = learner.strategy(env)
         strategy = learner.strategy(env, self.tolerance) if self.tolerance > 0 else greedy
-        diagnosis = diagnose_strategy(product, greedy, self.exact_q)
+        diagnosis = (None if self.exact_q is None
+                     else diagnose_strategy(product, greedy, self.exact_q))
         try:
             certified, error = certified_probability(product, strategy, self.sources), None
         except SolverError as failure:
@@ -90,7 +97,9 @@ class Evaluator:
         mixed = {} if error else {str(tau): self._mixed(learner, env, tau)
                                   for tau in self.report_tolerances}
         return Evaluation(learner.env_steps, strategy, certified, float(certified[product.start]),
-                          table, grid_mean(table), diagnosis.wrong_states, diagnosis.worst_gap,
+                          table, grid_mean(table),
+                          None if diagnosis is None else diagnosis.wrong_states,
+                          float("nan") if diagnosis is None else diagnosis.worst_gap,
                           mixed, time.perf_counter() - started, error)
 
     def _mixed(self, learner, env: BatchedProductEnv, tau: float) -> float:

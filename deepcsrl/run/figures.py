@@ -26,7 +26,10 @@ class RunFigures:
         plot_grid_strategy(self.setup.grid, self.product, shown, result.certified,
                            self.strategy_path,
                            title=f"{self.label} after {result.env_steps:,} steps: certified "
-                                 f"{result.start:.4f} (optimum {self.evaluator.optimum:.4f})")
+                                 f"{result.start:.4f} (optimum {self.evaluator.optimum:.4f})"
+                                 if self.evaluator.bounds is not None else
+                                 f"{self.label} after {result.env_steps:,} steps: certified "
+                                 f"{result.start:.4f} (optimum not solved)")
         return self.strategy_path
 
     def curve(self, history: list[dict], title: str) -> None:

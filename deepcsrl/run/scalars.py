@@ -38,8 +38,9 @@ class ScalarLogger:
         self.writer.add_scalar("eval/seconds", result.seconds, step)
         self.writer.add_scalar("eval/certified_probability", result.start, step)
         self.writer.add_scalar("eval/certified_grid_mean", result.grid_mean, step)
-        self.writer.add_scalar("eval/wrong_states", result.wrong_states, step)
-        self.writer.add_scalar("eval/worst_gap", result.worst_gap, step)
+        if result.wrong_states is not None:  # diagnosed against the exact optimum
+            self.writer.add_scalar("eval/wrong_states", result.wrong_states, step)
+            self.writer.add_scalar("eval/worst_gap", result.worst_gap, step)
         for tau, value in result.mixed.items():
             self.writer.add_scalar(f"eval/mixed_certified_probability/tolerance_{tau}", value,
                                    step)

@@ -23,9 +23,11 @@ def plot_run_curve(history: Sequence[Mapping], optimum: float, optimum_grid_mean
             label="certified at the start", color="tab:blue")
     ax.plot(steps, [_number(h.get("certified_grid_mean")) for h in history], "s-", ms=3,
             label="certified grid mean", color="tab:orange")
-    ax.axhline(optimum, ls="--", color="tab:blue", lw=1, label=f"optimum {optimum:.4f}")
-    ax.axhline(optimum_grid_mean, ls=":", color="tab:orange", lw=1,
-               label=f"optimum grid mean {optimum_grid_mean:.4f}")
+    if np.isfinite(optimum):  # nan: trained without the optimum (train.optimum=skip)
+        ax.axhline(optimum, ls="--", color="tab:blue", lw=1, label=f"optimum {optimum:.4f}")
+    if np.isfinite(optimum_grid_mean):
+        ax.axhline(optimum_grid_mean, ls=":", color="tab:orange", lw=1,
+                   label=f"optimum grid mean {optimum_grid_mean:.4f}")
     ax.set_xlabel("env steps")
     ax.set_ylabel("certified probability")
     ax.set_ylim(-0.03, 1.03)
@@ -62,7 +64,8 @@ def plot_sweep_curves(groups: Mapping[str, Sequence[Mapping]], path: str | os.Pa
             if len(runs) > 1:
                 ax.fill_between(x, values.min(axis=0), values.max(axis=0), color=color,
                                 alpha=0.2)
-            ax.axhline(runs[0]["start"]["optimum_lower"], ls="--", lw=1, color=color)
+            if runs[0]["start"]["optimum_lower"] is not None:  # null: trained without it
+                ax.axhline(runs[0]["start"]["optimum_lower"], ls="--", lw=1, color=color)
     for ax, xlabel in ((by_steps, "env steps"), (by_time, "learning seconds")):
         ax.set_xlabel(xlabel)
         ax.set_ylabel("certified probability at the start")
