@@ -35,9 +35,15 @@ from omegaconf import DictConfig, OmegaConf
 
 from deepcsrl.experiment import configured_discounts_check
 from deepcsrl.io import finite_or_none, write_json
-from deepcsrl.run.checkpoints import CHECKPOINT_VERSION, hydra_files, run_identity, save_checkpoint
+from deepcsrl.run.checkpoints import (
+    CHECKPOINT_VERSION,
+    checkpoint_state,
+    hydra_files,
+    run_identity,
+    write_checkpoint,
+)
 from deepcsrl.run.config import build_run
-from deepcsrl.run.evaluation import Evaluator, Record
+from deepcsrl.run.evaluation import BackgroundCertifier, Evaluator, Record
 from deepcsrl.run.figures import RunFigures
 from deepcsrl.run.progress import Progress
 from deepcsrl.run.scalars import ScalarLogger
@@ -46,6 +52,17 @@ from deepcsrl.run.stopping import StopRule
 log = logging.getLogger(__name__)
 
 __all__ = ["CHECKPOINT_VERSION", "train"]
+
+
+BACKGROUND_FROM_STATES = 20_000
+"""``train.background_certification=auto`` certifies in another process from this many product
+states on (adversary N = 10: 37,268 states, ~1 s per certification; N = 5: 2,840, ~0.1 s, less
+than starting the process costs)."""
+
+
+def certify_in_background(cfg: DictConfig, product) -> bool:
+    choice = cfg.train.get("background_certification", "auto")
+    return product.num_states >= BACKGROUND_FROM_STATES if choice == "auto" else bool(choice)
 
 
 def train(cfg: DictConfig, out_dir: str | Path) -> dict:
@@ -71,17 +88,20 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
         q = current.q_values(torch.tensor([product.start], device=env.device))[0]
         return float(q[env.action_mask[product.start]].max())
 
-    def checkpoint(path: Path, current) -> None:
-        save_checkpoint(path, current, env, {
+    def checkpoint(path: Path, state: dict) -> None:
+        """Write ``state`` (:func:`checkpoint_state`) with the train loop's own part."""
+        write_checkpoint(path, state, {
             "agent": cfg.agent.name, "identity": run_identity(cfg), "best": record.best,
             "next_eval": next_eval, "history": record.history, "hydra_files": run_files,
             "learning_seconds": learning_seconds + time.perf_counter() - learning_started})
 
-    def evaluate(current):
-        """Certify, enter the record (the best also into best_checkpoint.pt), redraw."""
-        result = evaluator(current, env)
+    def enter(result, state_then) -> None:
+        """Enter an evaluation into the record (the best also into best_checkpoint.pt, with
+        ``state_then()``: the learner as it was when its strategy was read), TensorBoard, the
+        figures and the log."""
         if record.add(result, may_be_best=stop_rule.diverged is None):
-            checkpoint(out_dir / "best_checkpoint.pt", current)
+            checkpoint(out_dir / "best_checkpoint.pt", state_then())
+        scalars.evaluation(result, record.best["certified_probability"])
         figures.strategy(result)
         figures.curve(record.history, f"{cfg.agent.name}, seed {cfg.seed}")
         if cfg.train.figure_every_eval:
@@ -90,7 +110,23 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
                  "mean %.4f, %s wrong states (%.1f s)", f"{result.env_steps:,}", result.start,
                  "unknown" if bounds is None else f"{evaluator.optimum:.4f}", result.grid_mean,
                  "?" if result.wrong_states is None else result.wrong_states, result.seconds)
-        return result
+
+    def evaluate(current) -> None:
+        """Certify the learner's strategy: here and now, or handed to the background process
+        (entered when it comes back, a later callback)."""
+        snapshot = evaluator.snapshot(current, env)
+        if background is None:
+            enter(evaluator.certify(snapshot), lambda: checkpoint_state(current, env))
+            return
+        frozen = checkpoint_state(current, env, frozen=True)
+        for result, state in background.submit(snapshot, keep=frozen):
+            enter(result, lambda state=state: state)
+
+    def collect(wait: bool = False) -> None:
+        """Enter what the background process has certified (with ``wait``: everything)."""
+        if background is not None:
+            for result, state in background.finished(wait):
+                enter(result, lambda state=state: state)
 
     def on_iteration(current, stats: dict) -> bool:
         """Every ``train.log_every`` iterations: log, maybe evaluate and checkpoint; False
@@ -101,16 +137,17 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
         learning = stats.get("gradient_steps", 1) > 0  # deep's loss is nan until it learns
         if stop_rule.diverges(step, stats["td_loss"], q_value, learning):
             return False
+        collect()
         if step >= next_eval:
-            result = evaluate(current)
-            scalars.evaluation(result, record.best["certified_probability"])
+            evaluate(current)
             while next_eval <= step:  # one evaluation per callback, never falling behind
                 next_eval += int(cfg.train.eval_every)
         progress.update(step, SPS=sps, epsilon=stats["epsilon"], q_start=q_value,
                         certified=record.history[-1]["certified_probability"] if record.history
                         else float("nan"), best=max(record.best["certified_probability"], 0))
         if time.perf_counter() - last_checkpoint >= float(cfg.train.checkpoint_every_s):
-            checkpoint(out_dir / "checkpoint.pt", current)
+            collect(wait=True)  # a checkpoint's history misses no evaluation
+            checkpoint(out_dir / "checkpoint.pt", checkpoint_state(current, env))
             last_checkpoint = time.perf_counter()
         return stop_rule.within_budget(step)
 
@@ -118,26 +155,32 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
                         every_s=float(cfg.train.progress_every_s))
     startup_seconds = time.perf_counter() - started
     learning_started = time.perf_counter()
-    with stop_rule.installed():
-        try:
-            learner.learn(env, on_iteration, log_every=int(cfg.train.log_every),
-                          stop=stop_rule.signalled)
-        finally:
-            progress.close()
+    background = (BackgroundCertifier(evaluator) if certify_in_background(cfg, product)
+                  else None)
+    try:
+        with stop_rule.installed():
+            try:
+                learner.learn(env, on_iteration, log_every=int(cfg.train.log_every),
+                              stop=stop_rule.signalled)
+            finally:
+                progress.close()
+        collect(wait=True)
+    finally:
+        if background is not None:
+            background.close()
     interrupted = stop_rule.signal is not None
     if interrupted:
         log.warning("interrupted at %d env steps: saving the checkpoint, certifying the "
                     "strategy and writing the results", learner.env_steps)
     if stop_rule.diverged is None:  # a diverged learner must not overwrite the last good one
-        checkpoint(out_dir / "checkpoint.pt", learner)
+        checkpoint(out_dir / "checkpoint.pt", checkpoint_state(learner, env))
     else:
         stop_rule.diverged += f"; {out_dir / 'checkpoint.pt'} keeps the last good state"
         log.error(stop_rule.diverged)
     seconds = learning_seconds + time.perf_counter() - learning_started
+    final = evaluator(learner, env)  # the final strategy counts: certified here, now
     if not record.history or record.history[-1]["env_steps"] != learner.env_steps:
-        final = evaluate(learner)  # the final strategy counts
-    else:
-        final = evaluator(learner, env)
+        enter(final, lambda: checkpoint_state(learner, env))
     result = {
         "agent": cfg.agent.name,
         "configured_discounts_optimal": None if bounds is None else configured_discounts_check(

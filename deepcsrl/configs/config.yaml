@@ -47,6 +47,9 @@ train:
   resume: false               # continue from the run dir's checkpoint.pt
   overwrite: false            # start afresh in a run dir that already holds a run's results
   stop_after_steps: null      # stop early (as if interrupted) after this many env steps
+  background_certification: auto  # certify in another process while the learner goes on: true,
+                              # false, or auto (from 20,000 product states on); the final
+                              # strategy is always certified in the training process
   optimum: solve              # solve: the exact optimum first (cached in solve.cache_dir), to judge
                               # the learned strategies against; skip: train without it (every
                               # strategy is still certified; the optimum is reported unknown)

@@ -10,6 +10,7 @@ learning seconds, the run dir's ``.hydra`` files). :func:`load_checkpoint` refus
 from __future__ import annotations
 
 import contextlib
+import copy
 from pathlib import Path
 
 import torch
@@ -22,15 +23,26 @@ from deepcsrl.io import write_atomic
 CHECKPOINT_VERSION = 3
 
 
-def save_checkpoint(path: Path, learner, env: BatchedProductEnv, extra: dict) -> None:
+def checkpoint_state(learner, env: BatchedProductEnv, frozen: bool = False) -> dict:
+    """What a checkpoint holds of the learner and the environment; ``frozen``: copied, so that
+    it stays as it is now while learning goes on (e.g. until its evaluation comes back)."""
     state = {
         "version": CHECKPOINT_VERSION,
         "learner": learner.state_dict(),
         "env_state": env.state.cpu(),
         "env_elapsed": env.elapsed.cpu(),
         "generator": env.generator.get_state(),
-        **extra,
     }
+    return copy.deepcopy(state) if frozen else state
+
+
+def save_checkpoint(path: Path, learner, env: BatchedProductEnv, extra: dict) -> None:
+    write_checkpoint(path, checkpoint_state(learner, env), extra)
+
+
+def write_checkpoint(path: Path, state: dict, extra: dict) -> None:
+    """Write :func:`checkpoint_state`'s ``state`` and the train loop's ``extra``, atomically."""
+    state = {**state, **extra}
     write_atomic(path, lambda temporary: torch.save(state, temporary))
 
 

@@ -78,6 +78,10 @@ def check_train_options(cfg: DictConfig) -> None:
                         0, 1, "()")
     except ValueError as error:
         raise ConfigError(str(error)) from None
+    background = cfg.train.get("background_certification", "auto")
+    if background not in ("auto", True, False):
+        raise ConfigError(f"train.background_certification={background!r} is not one of "
+                          "auto, true, false")
     if cfg.train.get("optimum", "solve") not in OPTIMUM_CHOICES:
         raise ConfigError(f"train.optimum={cfg.train.optimum!r} is not one of {OPTIMUM_CHOICES}")
     try:

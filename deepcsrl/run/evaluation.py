@@ -10,7 +10,12 @@ one against the exact discounted Q-values; and certifies the mixed strategy at e
 from __future__ import annotations
 
 import logging
+import multiprocessing
+import signal
 import time
+from collections import deque
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,6 +35,18 @@ def grid_mean(table) -> float:
     """Mean over the cells of a :func:`~deepcsrl.experiment.grid_table` (None cells left out)."""
     values = [v for row in table for v in row if v is not None]
     return float(np.mean(values)) if values else float("nan")
+
+
+@dataclass
+class Snapshot:
+    """What one evaluation certifies, read from the learner at ``env_steps``: its greedy
+    strategy ``int [P]``, the run's strategy (the greedy one, or tolerance-mixed ``float [P, A*]``)
+    and the mixed strategies to report (tolerance → ``float [P, A*]``)."""
+
+    env_steps: int
+    greedy: np.ndarray
+    strategy: np.ndarray
+    mixed: dict
 
 
 @dataclass
@@ -77,39 +94,136 @@ class Evaluator:
         self.sources = np.unique(np.array([product.start, *cells], dtype=np.int64))
 
     def __call__(self, learner, env: BatchedProductEnv) -> Evaluation:
-        """Certify ``learner``'s strategy. A strategy the exact module cannot evaluate
-        (:class:`~deepcsrl.errors.SolverError`) gives an evaluation with ``error`` set and nan
-        numbers, logged: a run never ends because one certification failed."""
+        """Certify ``learner``'s strategy now, in this process."""
+        return self.certify(self.snapshot(learner, env))
+
+    def snapshot(self, learner, env: BatchedProductEnv) -> Snapshot:
+        """The strategies an evaluation certifies, read from the learner now (cheap)."""
+        greedy = learner.strategy(env)
+        return Snapshot(learner.env_steps, greedy,
+                        learner.strategy(env, self.tolerance) if self.tolerance > 0 else greedy,
+                        {str(tau): learner.strategy(env, tau) for tau in self.report_tolerances})
+
+    def certify(self, snapshot: Snapshot) -> Evaluation:
+        """Certify a snapshot (in this process or a :class:`BackgroundCertifier`'s). A strategy
+        the exact module cannot evaluate (:class:`~deepcsrl.errors.SolverError`) gives an
+        evaluation with ``error`` set and nan numbers, logged: a run never ends because one
+        certification failed."""
         started = time.perf_counter()
         product = self.product
-        greedy = learner.strategy(env)
-        strategy = learner.strategy(env, self.tolerance) if self.tolerance > 0 else greedy
         diagnosis = (None if self.exact_q is None
-                     else diagnose_strategy(product, greedy, self.exact_q))
+                     else diagnose_strategy(product, snapshot.greedy, self.exact_q))
         try:
-            certified, error = certified_probability(product, strategy, self.sources), None
+            certified, error = certified_probability(product, snapshot.strategy,
+                                                     self.sources), None
         except SolverError as failure:
             log.error("could not certify the strategy at %s env steps: %s",
-                      f"{learner.env_steps:,}", failure)
+                      f"{snapshot.env_steps:,}", failure)
             certified = np.full(product.num_states, np.nan)
             error = f"{type(failure).__name__}: {failure}"
         table = grid_table(self.setup.grid, product, certified)  # None cells where nan
-        mixed = {} if error else {str(tau): self._mixed(learner, env, tau)
-                                  for tau in self.report_tolerances}
-        return Evaluation(learner.env_steps, strategy, certified, float(certified[product.start]),
-                          table, grid_mean(table),
+        mixed = {} if error else {tau: self._mixed(tau, strategy)
+                                  for tau, strategy in snapshot.mixed.items()}
+        return Evaluation(snapshot.env_steps, snapshot.strategy, certified,
+                          float(certified[product.start]), table, grid_mean(table),
                           None if diagnosis is None else diagnosis.wrong_states,
                           float("nan") if diagnosis is None else diagnosis.worst_gap,
                           mixed, time.perf_counter() - started, error)
 
-    def _mixed(self, learner, env: BatchedProductEnv, tau: float) -> float:
+    def _mixed(self, tau: str, strategy: np.ndarray) -> float:
         """Certified probability at the start of the mixed strategy at ``tau`` (nan on failure)."""
         try:
-            return float(certified_probability(self.product, learner.strategy(env, tau),
+            return float(certified_probability(self.product, strategy,
                                                [self.product.start])[self.product.start])
         except SolverError as error:
             log.error("could not certify the mixed strategy (tolerance %s): %s", tau, error)
             return float("nan")
+
+
+_WORKER_EVALUATOR: Evaluator | None = None
+"""The evaluator of a :class:`BackgroundCertifier`'s worker process."""
+
+
+def _start_worker(evaluator: Evaluator) -> None:
+    global _WORKER_EVALUATOR
+    _WORKER_EVALUATOR = evaluator
+    # Ctrl-C goes to the whole process group: the train loop stops and asks for what is
+    # pending, so the worker must live on to answer
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    logging.basicConfig(level=logging.INFO, format="[%(asctime)s][%(name)s][%(levelname)s] - "
+                        "%(message)s")
+
+
+def _certify_in_worker(snapshot: Snapshot) -> Evaluation:
+    assert _WORKER_EVALUATOR is not None, "the worker was not started"
+    return _WORKER_EVALUATOR.certify(snapshot)
+
+
+class BackgroundCertifier:
+    """Certifies snapshots in one other process, in order, while the learner goes on.
+
+    :meth:`submit` hands over a snapshot (waiting first for the previous one, if it is still
+    running: at most one certification is in flight, so memory stays bounded and a certification
+    slower than ``train.eval_every`` shows up as a wait, logged once); :meth:`finished` returns
+    what has come back. Each snapshot travels with ``keep`` (e.g. the learner's state, for
+    ``best_checkpoint.pt``), returned beside its evaluation. If the worker dies (e.g. killed for
+    memory), the evaluation is done in this process instead, and all later ones too.
+    """
+
+    def __init__(self, evaluator: Evaluator) -> None:
+        self.evaluator = evaluator
+        self.pool: ProcessPoolExecutor | None = ProcessPoolExecutor(
+            1, mp_context=multiprocessing.get_context("spawn"), initializer=_start_worker,
+            initargs=(evaluator,))
+        self.pending: deque = deque()  # (snapshot, future or None, keep)
+        self.warned_wait = False
+
+    def submit(self, snapshot: Snapshot, keep=None) -> list[tuple[Evaluation, object]]:
+        """Hand ``snapshot`` over; returns the evaluations that finished meanwhile (in order)."""
+        done = []
+        if self.pending and self.pending[-1][1] is not None and not self.pending[-1][1].done():
+            if not self.warned_wait:
+                log.warning("the certification of %s env steps is still running at the next "
+                            "evaluation: the learner waits (raise train.eval_every to avoid it)",
+                            f"{self.pending[-1][0].env_steps:,}")
+                self.warned_wait = True
+            done = self.finished(wait=True)
+        future = None
+        if self.pool is not None:
+            try:
+                future = self.pool.submit(_certify_in_worker, snapshot)
+            except BrokenProcessPool:
+                self._broken()
+        self.pending.append((snapshot, future, keep))
+        return done + self.finished()
+
+    def finished(self, wait: bool = False) -> list[tuple[Evaluation, object]]:
+        """``(evaluation, keep)`` of every snapshot certified so far, in submission order;
+        with ``wait``, of all of them."""
+        done = []
+        while self.pending and (wait or self.pending[0][1] is None or self.pending[0][1].done()):
+            snapshot, future, keep = self.pending.popleft()
+            try:
+                evaluation = (future.result() if future is not None
+                              else self.evaluator.certify(snapshot))
+            except BrokenProcessPool:
+                self._broken()
+                evaluation = self.evaluator.certify(snapshot)
+            done.append((evaluation, keep))
+        return done
+
+    def _broken(self) -> None:
+        if self.pool is not None:
+            log.error("the certification process died; certifying in the training process from "
+                      "now on")
+            self.pool.shutdown(wait=False, cancel_futures=True)
+            self.pool = None
+            self.pending = deque((snapshot, None, keep) for snapshot, _, keep in self.pending)
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+            self.pool = None
 
 
 @dataclass
