@@ -2,6 +2,7 @@
 
     python scripts/bench_deep.py                       # robust and adversary, 2e6 env steps each
     python scripts/bench_deep.py --cases adversary --steps 4000000 --device cuda
+    python scripts/bench_deep.py --cases adversary --steps 1000000 --compare-adam
 
 Prints each phase's share of the timed total and its milliseconds per iteration, plus env steps/s
 and gradient steps/s with the timer on (on a GPU the timer synchronises after every phase).
@@ -28,7 +29,10 @@ from deepcsrl.run.config import agent_config
 CONFIGS = str(CONFIG_DIR)
 
 
-def bench(case: str, steps: int, device: str) -> None:
+def bench(case: str, steps: int, device: str, separate_adam: bool = False) -> float:
+    """One timed run of ``steps`` env steps; returns env steps per second. ``separate_adam``:
+    Adam as separate kernels per step (torch's default before :func:`deepcsrl.learn.deep.adam`
+    fused it), the baseline of ``--compare-adam``."""
     with initialize_config_dir(config_dir=CONFIGS, version_base=None):
         cfg = compose("config", overrides=[f"+exp={case}", "agent=deep"])
     config = dataclasses.replace(agent_config(cfg.agent), total_steps=steps,
@@ -40,30 +44,43 @@ def bench(case: str, steps: int, device: str) -> None:
     env.reset()
     learner = DeepLearner(env, config,
                           product_features(env, one_hot_game_features(setup.game.num_states)))
+    if separate_adam:
+        learner.optimizer = torch.optim.Adam(learner.network.parameters(),
+                                             lr=config.learning_rate, foreach=False)
     timer = PhaseTimer(device)
     started = time.perf_counter()
     train_deep(env, config, learner, timer=timer)
     seconds = time.perf_counter() - started
     iterations = learner.env_steps // (config.num_envs * config.n_step)
-    print(f"{case} on {device}: {learner.env_steps:,} env steps in {seconds:.1f} s = "
+    adam = "separate" if separate_adam else ("fused" if learner.optimizer.defaults.get("fused")
+                                             else "separate (no fused kernel here)")
+    print(f"{case} on {device}, {adam} Adam: {learner.env_steps:,} env steps in {seconds:.1f} s = "
           f"{learner.env_steps / seconds:,.0f} env steps/s, "
           f"{learner.gradient_steps / seconds:,.0f} gradient steps/s "
           f"({config.gradient_steps} per iteration of {config.num_envs * config.n_step} steps)")
     for phase, share in sorted(timer.shares().items(), key=lambda item: -item[1]):
         print(f"  {phase:<8} {share:6.1%}  {1000 * timer.seconds[phase] / iterations:7.2f} ms "
               f"per iteration")
+    return learner.env_steps / seconds
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", nargs="+", default=["robust", "adversary"])
     parser.add_argument("--steps", type=int, default=2_000_000)
+    parser.add_argument("--compare-adam", action="store_true",
+                        help="also run each case with separate-kernel Adam first (the baseline) "
+                             "and print the ratio")
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     for case in args.cases:
-        bench(case, args.steps, args.device)
+        baseline = bench(case, args.steps, args.device, separate_adam=True) \
+            if args.compare_adam else None
+        rate = bench(case, args.steps, args.device)
+        if baseline:
+            print(f"{case}: fused Adam {rate / baseline:.2f}x the env steps/s of separate Adam")
 
 
 if __name__ == "__main__":
