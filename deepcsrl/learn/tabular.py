@@ -149,7 +149,7 @@ def train_tabular(
         stop: checked after every iteration; True ends the run there.
     """
     device = env.device
-    P, A = env.num_states, env.num_actions
+    A = env.num_actions
     if learner is None:
         learner = TabularLearner.fresh(env, config)
         env.reset()
@@ -186,8 +186,12 @@ def train_tabular(
         entry = (state * A + action).view(-1)
         weight = weight.view(-1)
         td_error = (targets.view(-1) - q.view(-1)[entry]) * weight
-        count = torch.zeros(P * A, dtype=torch.float64, device=device).index_add_(0, entry, weight)
-        q.view(-1).index_add_(0, entry, alpha * td_error / count[entry].clamp(min=1.0))
+        # count collisions within the batch (a count vector over all P·A entries would cost
+        # O(P) per iteration: 56% of an iteration at N = 20)
+        unique, inverse = torch.unique(entry, return_inverse=True)
+        count = torch.zeros(len(unique), dtype=torch.float64, device=device).index_add_(
+            0, inverse, weight)
+        q.view(-1).index_add_(0, entry, alpha * td_error / count[inverse].clamp(min=1.0))
 
         learner.env_steps += N * T
         iteration = learner.env_steps // (N * T)  # counts across resumed runs too
