@@ -15,6 +15,7 @@ COMPARED = ("env_steps", "certified_probability", "certified_grid_mean", "wrong_
             "worst_gap")
 
 
+@pytest.mark.slow  # 13 s: two runs and a spawned process; CI runs it (.ci/run)
 def test_background_gives_the_same_history_and_best_as_foreground(tmp_path):
     here = train(compose([*TINY, "train.background_certification=false"]), tmp_path / "here")
     there = train(compose([*TINY, "train.background_certification=true"]), tmp_path / "there")
