@@ -1,6 +1,8 @@
 """The train command's work: build a run from its config, let the learner run, and beside it
-certify its strategy every ``train.eval_every`` steps, log, checkpoint, show progress and stop
-when asked. The parts live in :mod:`deepcsrl.run`; :func:`train` is the loop that joins them.
+certify its strategy every ``train.eval_every`` steps (in this process, or with
+``train.background_certification`` in another one while the learner goes on), log, checkpoint,
+show progress and stop when asked. The parts live in :mod:`deepcsrl.run`; :func:`train` is the
+loop that joins them.
 
 Files in the run directory:
 

@@ -5,6 +5,7 @@ only; no learner reads the model):
     python scripts/study_deep.py sweeps --exp adversary   # sweeps of value iteration vs certified
     python scripts/study_deep.py nstep --exp adversary    # mean n-step length of the learner's runs
     python scripts/study_deep.py expected --exp adversary # the learner's updates on exact targets
+    python scripts/study_deep.py noise --exp adversary    # how precise Q must be to certify
 
 ``fit``: how well the default network (64 x 1, one-hot) can represent the exact discounted Q*
 (Adam on every state-action, step size falling to 0), and whether its greedy strategy certifies.
@@ -18,7 +19,9 @@ regresses the exact *expected* one-step double-Q target computed from the model 
 every 32 gradient steps, as one iteration of the learner): how fast values would grow without
 sampling noise, to compare with ``sweeps`` (``--encoding product``: one embedding per product
 state instead of per game state); with ``--sampled`` each refresh draws one successor
-per state-action instead (sampling noise, no replay, no exploration).
+per state-action instead (sampling noise, no replay, no exploration). ``noise``: the exact Q*
+plus independent Gaussian noise per state-action (absolute, and relative to |Q*|), three seeds
+each: how precise learned Q-values must be before their greedy strategy certifies.
 """
 
 from __future__ import annotations
@@ -170,9 +173,25 @@ def expected(setup, product, steps: int, sampled: bool = False,
                   f"{q_start:.4f}; greedy {_certified(setup, product, greedy)}")
 
 
+def noise(setup, product) -> None:
+    q_star = np.nan_to_num(solve_discounted(product).q_values, nan=0.0)
+    mask = torch.as_tensor(product.action_mask.copy())
+    owner = torch.as_tensor(product.owner.copy())
+    for relative in (False, True):
+        for sigma in (1e-4, 3e-4, 1e-3, 3e-3, 1e-2):
+            results = []
+            for seed in range(3):
+                scale = sigma * (np.abs(q_star) if relative else 1.0)
+                noisy = q_star + np.random.default_rng(seed).normal(size=q_star.shape) * scale
+                greedy = greedy_actions(torch.as_tensor(noisy), mask, owner).numpy()
+                results.append(_certified(setup, product, greedy).replace("certified ", ""))
+            print(f"{'relative' if relative else 'absolute'} noise {sigma:g}: "
+                  + "; ".join(results))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("study", choices=("fit", "sweeps", "nstep", "expected"))
+    parser.add_argument("study", choices=("fit", "sweeps", "nstep", "expected", "noise"))
     parser.add_argument("--exp", default="adversary")
     parser.add_argument("--steps", type=int, default=20_000, help="fit, expected: Adam steps")
     parser.add_argument("--counts", type=int, nargs="+",
@@ -193,6 +212,7 @@ def main() -> None:
     {"fit": lambda: fit(setup, product, args.steps),
      "sweeps": lambda: sweeps(setup, product, sorted(args.counts)),
      "nstep": lambda: nstep(setup, product),
+     "noise": lambda: noise(setup, product),
      "expected": lambda: expected(setup, product, args.steps, args.sampled,
                                   args.encoding)}[args.study]()
     print(f"({time.perf_counter() - started:.0f} s)")
