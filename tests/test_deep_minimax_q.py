@@ -155,7 +155,10 @@ def test_bad_configs_are_refused():
         DeepConfig(n_step=0)
 
 
-@pytest.mark.parametrize("n_step, relabel, action_gap", [(1, False, 0.0), (4, True, 0.9)])
+@pytest.mark.parametrize("n_step, relabel, action_gap", [
+    (1, False, 0.0),
+    pytest.param(4, True, 0.9, marks=pytest.mark.slow),  # 16 s; CI runs it (.ci/run)
+])
 def test_learns_a_tiny_game_to_its_exact_optimum(n_step, relabel, action_gap):
     product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
     env = BatchedProductEnv(product, 64, max_steps=20, seed=0)

@@ -91,6 +91,7 @@ def test_deep_is_the_default_agent_and_writes_its_files(tmp_path):
     assert (tmp_path / "best_checkpoint.pt").exists() and (tmp_path / "strategy.png").exists()
 
 
+@pytest.mark.slow  # 30 s: three deep runs; CI runs it (.ci/run)
 def test_deep_resume_gives_the_same_network_as_an_uninterrupted_run(tmp_path):
     whole, parts = tmp_path / "whole", tmp_path / "parts"
     grid = "agent.encoding=grid"  # the factored encoding, exercised end to end here
