@@ -29,14 +29,13 @@ from deepcsrl.run.config import agent_config
 CONFIGS = str(CONFIG_DIR)
 
 
-def bench(case: str, steps: int, device: str, separate_adam: bool = False) -> float:
-    """One timed run of ``steps`` env steps; returns env steps per second. ``separate_adam``:
-    Adam as separate kernels per step (torch's default before :func:`deepcsrl.learn.deep.adam`
-    fused it), the baseline of ``--compare-adam``."""
+def bench(case: str, steps: int, device: str, fused_adam: bool = False) -> float:
+    """One timed run of ``steps`` env steps; returns env steps per second. ``fused_adam``: the
+    option of that name (``--compare-adam`` runs without it first, as the baseline)."""
     with initialize_config_dir(config_dir=CONFIGS, version_base=None):
         cfg = compose("config", overrides=[f"+exp={case}", "agent=deep"])
     config = dataclasses.replace(agent_config(cfg.agent), total_steps=steps,
-                                 learning_starts=10_000)
+                                 learning_starts=10_000, fused_adam=fused_adam)
     setup = build_setup(cfg)
     product = build_product(setup.game, setup.automaton, setup.discounts)
     env = BatchedProductEnv(product, config.num_envs, config.episode_length, random_start=True,
@@ -44,16 +43,12 @@ def bench(case: str, steps: int, device: str, separate_adam: bool = False) -> fl
     env.reset()
     learner = DeepLearner(env, config,
                           product_features(env, one_hot_game_features(setup.game.num_states)))
-    if separate_adam:
-        learner.optimizer = torch.optim.Adam(learner.network.parameters(),
-                                             lr=config.learning_rate, foreach=False)
     timer = PhaseTimer(device)
     started = time.perf_counter()
     train_deep(env, config, learner, timer=timer)
     seconds = time.perf_counter() - started
     iterations = learner.env_steps // (config.num_envs * config.n_step)
-    adam = "separate" if separate_adam else ("fused" if learner.optimizer.defaults.get("fused")
-                                             else "separate (no fused kernel here)")
+    adam = "fused" if learner.optimizer.defaults.get("fused") else "separate"
     print(f"{case} on {device}, {adam} Adam: {learner.env_steps:,} env steps in {seconds:.1f} s = "
           f"{learner.env_steps / seconds:,.0f} env steps/s, "
           f"{learner.gradient_steps / seconds:,.0f} gradient steps/s "
@@ -69,16 +64,15 @@ def main() -> None:
     parser.add_argument("--cases", nargs="+", default=["robust", "adversary"])
     parser.add_argument("--steps", type=int, default=2_000_000)
     parser.add_argument("--compare-adam", action="store_true",
-                        help="also run each case with separate-kernel Adam first (the baseline) "
-                             "and print the ratio")
+                        help="run each case without and then with agent.fused_adam and print "
+                             "the ratio")
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     for case in args.cases:
-        baseline = bench(case, args.steps, args.device, separate_adam=True) \
-            if args.compare_adam else None
-        rate = bench(case, args.steps, args.device)
+        baseline = bench(case, args.steps, args.device) if args.compare_adam else None
+        rate = bench(case, args.steps, args.device, fused_adam=args.compare_adam)
         if baseline:
             print(f"{case}: fused Adam {rate / baseline:.2f}x the env steps/s of separate Adam")
 

@@ -96,6 +96,11 @@ class DeepConfig:
     huber_delta: float = 1.0
     """In units of the scaled values (a B visit's reward is 1 with the default scale)."""
     max_grad_norm: float = 10.0
+    fused_adam: bool = False
+    """Adam as one fused kernel per step where torch has it (CPU from torch 2.4, CUDA): 1.3-1.4x
+    the env steps/s on adversary (one-hot), 3.9x at N = 20, where the dense embedding update is
+    memory-bound. Off by default: the defaults' results were measured without it, and it changes
+    the rounding, so runs differ (robust seed 0 ended certified 0 with it, 1.0 without)."""
     epsilon_start: float = 0.2
     epsilon_end: float = 0.05
     exploration_fraction: float = 0.5
@@ -146,7 +151,7 @@ class DeepLearner:
         self.network = QNetwork(features, env.num_actions, config.hidden,
                                 config.layers).to(env.device)
         self.target = copying.deepcopy(self.network).requires_grad_(False)
-        self.optimizer = adam(self.network.parameters(), config.learning_rate)
+        self.optimizer = adam(self.network.parameters(), config.learning_rate, config.fused_adam)
         self.buffer = ReplayBuffer(config.buffer_size, env.num_actions, env.device)
         self.generator = torch.Generator(device=env.device)  # minibatch sampling
         self.generator.manual_seed(seed + 1)
@@ -194,15 +199,17 @@ class DeepLearner:
         self.env_steps, self.gradient_steps = int(saved["env_steps"]), int(saved["gradient_steps"])
 
 
-def adam(parameters, learning_rate: float) -> torch.optim.Adam:
-    """Adam, fused into one kernel per step where torch has it (CPU from torch 2.4, CUDA): the
-    update of a dense embedding table is memory-bound, and as separate kernels it took 2.3x
+def adam(parameters, learning_rate: float, fused: bool = False) -> torch.optim.Adam:
+    """Adam; with ``fused``, one kernel per step where torch has it (CPU from torch 2.4, CUDA):
+    the update of a dense embedding table is memory-bound, and as separate kernels it took 2.3x
     (2,840 rows) to 6x (37,268 rows) longer on one CPU core."""
     parameters = list(parameters)
-    try:
-        return torch.optim.Adam(parameters, lr=learning_rate, fused=True)
-    except (RuntimeError, ValueError):  # older torch, or a device without the fused kernel
-        return torch.optim.Adam(parameters, lr=learning_rate)
+    if fused:
+        try:
+            return torch.optim.Adam(parameters, lr=learning_rate, fused=True)
+        except (RuntimeError, ValueError):  # older torch, or a device without the fused kernel
+            pass
+    return torch.optim.Adam(parameters, lr=learning_rate)
 
 
 def n_step_transitions(rewards, discounts, states, next_states, greedy_taken, cut,

@@ -31,6 +31,8 @@ loss: mse                # mse regresses the mean of stochastic targets; huber i
                          # their median once errors exceed huber_delta (measured: 0.86 for 0.57)
 huber_delta: 1.0         # in scaled units (a B visit's reward is 1 at the default scale)
 max_grad_norm: 10.0      # gradient clipping (global norm)
+fused_adam: false        # Adam as one fused kernel: 1.3-1.4x env steps/s (3.9x at N = 20, one-hot),
+                         # but other rounding: the defaults' results were measured without it
 epsilon_start: 0.2       # ε-greedy for both players, linear over exploration_fraction ...
 epsilon_end: 0.05        # ... of total_steps, then constant
 exploration_fraction: 0.5
