@@ -39,7 +39,7 @@ solve:
 
 train:
   eval_every: ${agent.eval_every}  # env steps between certifications of the greedy strategy
-                              # (each agent's own default: tabular 5e7, deep 2e6)
+                              # (each agent's own default: tabular 5e7, deep 4e6)
   log_every: 100              # iterations (of num_envs steps) between TensorBoard scalars
   progress_every_s: 30        # seconds between progress lines when stderr is not a terminal
                               # (on a terminal: a progress bar)
