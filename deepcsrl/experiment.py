@@ -136,6 +136,13 @@ def grid_indices(grid: GridGame, product: ProductGame, dra_state: int | None = N
     return table
 
 
+def evaluated_states(grid: GridGame, product: ProductGame) -> np.ndarray:
+    """The product states an evaluation reports: the start and :func:`grid_indices`' cells,
+    ``int64 [n]`` sorted (what a training run certifies, restricted to what they reach)."""
+    cells = [p for row in grid_indices(grid, product) for p in row if p is not None]
+    return np.unique(np.array([product.start, *cells], dtype=np.int64))
+
+
 def grid_table(grid: GridGame, product: ProductGame, values: np.ndarray,
                dra_state: int | None = None, copy: int = 0) -> list[list[float | None]]:
     """:func:`grid_indices`' table of ``values``: ``None`` for obstacles, states outside the

@@ -22,7 +22,7 @@ import torch
 from deepcsrl.configs import compose
 from deepcsrl.envs import BatchedProductEnv
 from deepcsrl.exact import certified_probability
-from deepcsrl.experiment import build_setup, grid_indices
+from deepcsrl.experiment import build_setup, evaluated_states
 from deepcsrl.learn.networks import QNetwork, one_hot_game_features, product_features
 from deepcsrl.learn.rollout import greedy_strategy
 from deepcsrl.product import build_product
@@ -47,8 +47,7 @@ def strategies(setup, product, count: int):
 def bench(size: int, count: int) -> None:
     setup = build_setup(compose([f"+exp={EXPERIMENTS[size]}"]))
     product = build_product(setup.game, setup.automaton, setup.discounts)
-    cells = [p for row in grid_indices(setup.grid, product) for p in row if p is not None]
-    sources = np.unique([product.start, *cells])
+    sources = evaluated_states(setup.grid, product)
     print(f"N = {size}: {product.num_states:,} product states, {len(sources)} evaluated")
     total_full = total_restricted = 0.0
     for name, strategy in strategies(setup, product, count):

@@ -25,7 +25,7 @@ from deepcsrl.errors import SolverError
 from deepcsrl.exact import OptimumBounds, certified_probability
 from deepcsrl.exact import q_values as exact_q_values
 from deepcsrl.exact.diagnose import diagnose_strategy
-from deepcsrl.experiment import Setup, grid_indices, grid_table
+from deepcsrl.experiment import Setup, evaluated_states, grid_table
 from deepcsrl.product import ProductGame
 
 log = logging.getLogger("deepcsrl.training")
@@ -90,8 +90,12 @@ class Evaluator:
             self.optimum_grid_mean = grid_mean(self.optimum_grid)
         # what an evaluation reports: the start and the grid table's states; certifying only
         # what the strategy can reach from them is exact there and cheaper on large products
-        cells = [p for row in grid_indices(setup.grid, product) for p in row if p is not None]
-        self.sources = np.unique(np.array([product.start, *cells], dtype=np.int64))
+        self.sources = evaluated_states(setup.grid, product)
+
+    def __getstate__(self) -> dict:
+        """What a :class:`BackgroundCertifier`'s worker gets: everything but the bounds, which
+        :meth:`certify` does not read (at N = 20 they are tens of MB; ``exact_q`` travels)."""
+        return {**self.__dict__, "bounds": None}
 
     def __call__(self, learner, env: BatchedProductEnv) -> Evaluation:
         """Certify ``learner``'s strategy now, in this process."""
