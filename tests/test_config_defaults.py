@@ -1,32 +1,53 @@
-"""One set of defaults: the agent YAML files the commands read hold exactly the config
-dataclasses' defaults (every field, same value), so a learner built in Python and one built by
-``deepcsrl-train`` agree; the per-game agent settings only name fields that exist."""
+"""One set of defaults: the config dataclasses, registered as Hydra structured configs
+(``agent/<name>_schema``); the agent YAML files the commands read only extend them, so a learner
+built in Python and one built by ``deepcsrl-train`` agree; the per-game agent settings only name
+fields that exist; Hydra refuses an option no agent has."""
 
 import dataclasses
 import inspect
 
 import pytest
+from hydra.errors import ConfigCompositionException
 from omegaconf import OmegaConf
 
-from deepcsrl.configs import CONFIG_DIR
+from deepcsrl.configs import CONFIG_DIR, compose
+from deepcsrl.configs.schema import RUN_OPTIONS
 from deepcsrl.learn.deep import DeepConfig
 from deepcsrl.learn.networks import QNetwork
 from deepcsrl.learn.tabular import TabularConfig
-from deepcsrl.run.config import AGENTS
+from deepcsrl.run.config import AGENTS, agent_config
 
 RUN_KEYS = {"name", "eval_every", "encoding"}  # read by the run layer, not the learner
 
 
 @pytest.mark.parametrize("name", sorted(AGENTS))
-def test_agent_yaml_equals_the_dataclass_defaults(name):
-    yaml = OmegaConf.to_container(OmegaConf.load(CONFIG_DIR / "agent" / f"{name}.yaml"))
-    assert yaml.pop("name") == name
+def test_the_composed_agent_is_the_dataclass_defaults(name):
+    composed = OmegaConf.to_container(compose([f"agent={name}"]).agent)
+    assert composed.pop("name") == name
+    for key, value in RUN_OPTIONS[name].items():
+        assert composed.pop(key) == value
     defaults = {f.name: f.default for f in dataclasses.fields(AGENTS[name])}
-    learner_keys = {k: v for k, v in yaml.items() if k not in RUN_KEYS}
-    assert set(learner_keys) == set(defaults), "a field is missing on one side"
-    for key, value in learner_keys.items():
-        assert value == defaults[key], f"agent/{name}.yaml {key}={value!r}, dataclass " \
-                                       f"{defaults[key]!r}"
+    assert composed == defaults
+    assert agent_config(compose([f"agent={name}"]).agent) == AGENTS[name]()
+
+
+@pytest.mark.parametrize("name", sorted(AGENTS))
+def test_agent_yaml_files_hold_no_defaults_of_their_own(name):
+    yaml = OmegaConf.to_container(OmegaConf.load(CONFIG_DIR / "agent" / f"{name}.yaml"))
+    assert yaml == {"defaults": [f"{name}_schema", "_self_"]}
+
+
+def test_an_option_no_agent_has_is_refused():
+    with pytest.raises(ConfigCompositionException, match="agent.nonsense"):
+        compose(["agent.nonsense=1"])
+    with pytest.raises(ConfigCompositionException, match="agent.alpha_start"):
+        compose(["agent=deep", "agent.alpha_start=0.1"])  # tabular's, not deep's
+
+
+def test_integers_written_as_floats_are_accepted():
+    config = agent_config(compose(["agent.total_steps=2e8", "agent.hidden=128.0"]).agent)
+    assert config.total_steps == 200_000_000 and type(config.total_steps) is int
+    assert config.hidden == 128
 
 
 def test_qnetwork_defaults_are_deep_configs():
@@ -44,8 +65,6 @@ def test_per_game_agent_settings_name_real_fields():
 
 
 def test_per_game_agent_settings_apply_to_their_agent_and_game_only():
-    from deepcsrl.configs import compose
-
     assert compose(["+exp=adversary10"]).agent.encoding == "grid"
     assert compose(["+exp=adversary10", "agent.encoding=one_hot"]).agent.encoding == "one_hot"
     assert compose(["+exp=adversary"]).agent.encoding == "one_hot"

@@ -12,6 +12,10 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
+from deepcsrl.configs.schema import register_schemas
+
+register_schemas()  # agent/deep_schema, agent/tabular_schema: what the agent YAML files extend
+
 CONFIG_DIR = Path(__file__).resolve().parent
 CONFIG_MODULE = "pkg://deepcsrl.configs"  # what ``hydra.main(config_path=...)`` names
 

@@ -42,8 +42,8 @@ from deepcsrl.options import check_ranges
 
 @dataclass
 class TabularConfig:
-    """Hyper-parameters of tabular minimax-Q: the defaults of ``agent=tabular`` (the YAML file
-    holds the same values with why; a test keeps them equal). The paper's schedules are
+    """Hyper-parameters of tabular minimax-Q: the defaults of ``agent=tabular`` (registered as
+    its structured config, :mod:`deepcsrl.configs.schema`). The paper's schedules are
     ε 0.5 → 0.05 and α 0.5 → 0.05; α falls to 0 here so the final greedy strategy is the
     converged one instead of one that still flips."""
 
@@ -54,9 +54,14 @@ class TabularConfig:
     episode_length: int = 1000
     """Steps before an episode is truncated (not terminal) and restarts in a random state."""
     epsilon_start: float = 0.5
+    """ε-greedy for both players, falling linearly from this (the paper's) ..."""
     epsilon_end: float = 0.05
+    """... to this over ``total_steps``."""
     alpha_start: float = 0.5
+    """The learning rate α, falling linearly from this (the paper's) ..."""
     alpha_end: float = 0.0
+    """... to this over ``total_steps`` (the paper: 0.05; at 0 the values freeze, so the final
+    greedy strategy is the converged one instead of one that still flips)."""
     q_init: float = 0.0
     """Initial Q-value of every entry (1.0 is optimistic: values are probabilities)."""
     rollout_length: int = 1

@@ -10,6 +10,7 @@ from pathlib import Path
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from deepcsrl.configs.schema import AGENTS, RUN_OPTIONS
 from deepcsrl.envs import BatchedProductEnv
 from deepcsrl.exact import OptimumBounds
 from deepcsrl.experiment import ConfigError, Setup, build_setup, optimum
@@ -28,21 +29,18 @@ from deepcsrl.run.checkpoints import check_run_dir
 
 log = logging.getLogger("deepcsrl.training")
 
-AGENTS = {"tabular": TabularConfig, "deep": DeepConfig}
-"""Agent name -> its config dataclass (each learner is a :class:`deepcsrl.learn.Learner`)."""
 ENCODINGS = ("one_hot", "grid", "product")
 OPTIMUM_CHOICES = ("solve", "skip")
 
 
 def agent_config(agent: DictConfig):
     """The agent's config dataclass from ``cfg.agent``, every option checked (type, range,
-    unknown names)."""
+    unknown names: Hydra refuses ``agent.nonsense=1`` itself, this ``+agent.nonsense=1``)."""
     if agent.name not in AGENTS:
         raise ConfigError(f"unknown agent={agent.name!r}; available: {sorted(AGENTS)}")
     config_type = AGENTS[agent.name]
     fields = config_type.__dataclass_fields__
-    # read elsewhere: name, eval_every (train.eval_every's default), encoding (new_learner)
-    extra = {"name", "eval_every"} | ({"encoding"} if agent.name == "deep" else set())
+    extra = {"name", *RUN_OPTIONS[agent.name]}  # read by the run layer, not the learner
     unknown = sorted(set(agent) - set(fields) - extra)
     if unknown:
         raise ConfigError(f"unknown agent.{unknown[0]} for agent={agent.name}; known: "
