@@ -60,10 +60,12 @@ LOSSES = ("huber", "mse")
 
 @dataclass
 class DeepConfig:
-    """Hyper-parameters of deep minimax-Q."""
+    """Hyper-parameters of deep minimax-Q: the defaults of ``agent=deep`` (registered as its
+    structured config, :mod:`deepcsrl.configs.schema`)."""
 
     total_steps: int = 40_000_000
-    """Environment steps over all plays (relabeled siblings do not count)."""
+    """Environment steps over all plays (relabeled siblings do not count); robust certifies by
+    then, adversary needs more (README)."""
     num_envs: int = 256
     """Plays stepped at once."""
     episode_length: int = 1000
@@ -73,40 +75,60 @@ class DeepConfig:
     relabel: bool = True
     """Counterfactual relabeling of every sampled game step (one-step siblings)."""
     hidden: int = 64
+    """Width of the MLP (64 × 1 layer learned faster per second than 128 × 2, README)."""
     layers: int = 1
+    """ReLU layers after the summed feature embeddings."""
     buffer_size: int = 1_000_000
+    """Replay capacity in transitions (kept on the training device)."""
     batch_size: int = 2048
+    """Transitions per gradient step."""
     learning_starts: int = 50_000
     """Transitions in the buffer before the first gradient step."""
     gradient_steps: int = 32
-    """Gradient steps per iteration (of ``num_envs · n_step`` env steps)."""
+    """Gradient steps per iteration (of ``num_envs · n_step`` env steps). With 8 the values on
+    robust stayed at 0.32 where the exact value is 0.70 (too few updates per sample)."""
     learning_rate: float = 1e-3
+    """Adam's step size at the start."""
     learning_rate_end: float = 0.0
     """Adam's step size falls linearly from ``learning_rate`` to this over ``total_steps``, so the
-    greedy strategy settles at the end (a run's final strategy is what gets certified)."""
+    greedy strategy settles at the end (a run's final strategy is what gets certified; robust,
+    seed 0: grid mean 0.958 with 0, 0.95 with 1e-4)."""
     target_tau: float = 0.05
     """Polyak weight of the online network in each target update; 1.0 = hard copy."""
     target_update_every: int = 1
     """Gradient steps between target updates."""
     double_q: bool = True
+    """Double Q-learning: the online network picks the next action, the target network values
+    it (otherwise the target network does both)."""
     action_gap: float = 0.0
     """β of advantage learning: the target subtracts ``β · (V(s) − Q(s, a))`` (target network),
     widening every gap to the best action by ``1/(1−β)`` (see :class:`TabularConfig`)."""
     loss: str = "mse"
+    """``mse`` regresses the mean of stochastic targets; ``huber`` is biased towards their median
+    once errors exceed ``huber_delta`` (measured: 0.86 learned for a value of 0.57)."""
     huber_delta: float = 1.0
     """In units of the scaled values (a B visit's reward is 1 with the default scale)."""
     max_grad_norm: float = 10.0
+    """Gradient clipping (global norm)."""
     fused_adam: bool = False
     """Adam as one fused kernel per step where torch has it (CPU from torch 2.4, CUDA): 1.3-1.4x
     the env steps/s on adversary (one-hot), 3.9x at N = 20, where the dense embedding update is
     memory-bound. Off by default: the defaults' results were measured without it, and it changes
     the rounding, so runs differ (robust seed 0 ended certified 0 with it, 1.0 without)."""
     epsilon_start: float = 0.2
+    """ε-greedy for both players, falling linearly over ``exploration_fraction`` of the run ..."""
     epsilon_end: float = 0.05
+    """... to this, then constant."""
     exploration_fraction: float = 0.5
     """Fraction of ``total_steps`` over which ε falls linearly, then stays at ``epsilon_end``."""
     reward_scale: float | None = None
     """Global factor on rewards (null: 1 / the largest reward, i.e. 1/(1-γ_B))."""
+    average_horizon: int = 0
+    """Env steps spanned by an exponential moving average of the online network's weights
+    (updated once per iteration with weight ``num_envs · n_step / average_horizon``; Polyak–Ruppert
+    iterate averaging): with it, :meth:`DeepLearner.q_values` and the run's strategy read the
+    averaged network, which averages out the noise of the last gradient steps. Acting and
+    targets still use the online and target networks. 0: no average."""
     consistent: bool = True
     """Self-loop-consistent n-step targets (see :func:`n_step_transitions`): a greedy run that
     returns to its start state bootstraps from the action it took there, so that a stall the
@@ -127,7 +149,7 @@ class DeepConfig:
         "action_gap": (0, 1, "[)"), "huber_delta": (0, None, "()"),
         "max_grad_norm": (0, None, "()"), "epsilon_start": (0, 1, "[]"),
         "epsilon_end": (0, 1, "[]"), "exploration_fraction": (0, 1, "(]"),
-        "reward_scale": (0, None, "()"),
+        "reward_scale": (0, None, "()"), "average_horizon": (0, None, "[]"),
     }
     """Allowed values, checked by :func:`deepcsrl.options.build_config` and here."""
 
@@ -151,6 +173,9 @@ class DeepLearner:
         self.network = QNetwork(features, env.num_actions, config.hidden,
                                 config.layers).to(env.device)
         self.target = copying.deepcopy(self.network).requires_grad_(False)
+        # the reported network: an average of the online weights (or the online network itself)
+        self.averaged = (copying.deepcopy(self.network).requires_grad_(False)
+                         if config.average_horizon > 0 else None)
         self.optimizer = adam(self.network.parameters(), config.learning_rate, config.fused_adam)
         self.buffer = ReplayBuffer(config.buffer_size, env.num_actions, env.device)
         self.generator = torch.Generator(device=env.device)  # minibatch sampling
@@ -170,10 +195,15 @@ class DeepLearner:
         """Run :func:`train_deep` with this learner until ``config.total_steps``."""
         train_deep(env, self.config, self, on_iteration, log_every, stop, timer)
 
+    @property
+    def reported(self) -> nn.Module:
+        """The network whose values and strategy a run reports: the weight average, if any."""
+        return self.averaged if self.averaged is not None else self.network
+
     @torch.no_grad()
     def q_values(self, states: torch.Tensor, chunk: int = 65536) -> torch.Tensor:
-        """Unscaled Q-values ``[len(states), A*]`` (float64) of the online network."""
-        parts = [self.network(states[i:i + chunk]).double() for i in range(0, len(states), chunk)]
+        """Unscaled Q-values ``[len(states), A*]`` (float64) of the reported network."""
+        parts = [self.reported(states[i:i + chunk]).double() for i in range(0, len(states), chunk)]
         return torch.cat(parts) / self.reward_scale
 
     def strategy(self, env: BatchedProductEnv, tolerance: float = 0.0) -> np.ndarray:
@@ -185,14 +215,22 @@ class DeepLearner:
         return greedy_strategy(self.q_values, env)
 
     def state_dict(self) -> dict:
-        return {"network": self.network.state_dict(), "target": self.target.state_dict(),
-                "optimizer": self.optimizer.state_dict(), "buffer": self.buffer.state_dict(),
-                "generator": self.generator.get_state(), "env_steps": self.env_steps,
-                "gradient_steps": self.gradient_steps}
+        saved = {"network": self.network.state_dict(), "target": self.target.state_dict(),
+                 "optimizer": self.optimizer.state_dict(), "buffer": self.buffer.state_dict(),
+                 "generator": self.generator.get_state(), "env_steps": self.env_steps,
+                 "gradient_steps": self.gradient_steps}
+        if self.averaged is not None:
+            saved["averaged"] = self.averaged.state_dict()
+        return saved
 
     def load_state_dict(self, saved: dict) -> None:
         self.network.load_state_dict(saved["network"])
         self.target.load_state_dict(saved["target"])
+        if self.averaged is not None:
+            if "averaged" not in saved:
+                raise ValueError("the checkpoint has no averaged network "
+                                 "(it was saved with agent.average_horizon=0)")
+            self.averaged.load_state_dict(saved["averaged"])
         self.optimizer.load_state_dict(saved["optimizer"])
         self.buffer.load_state_dict(saved["buffer"])
         self.generator.set_state(saved["generator"])
@@ -362,6 +400,12 @@ def train_deep(
                         with torch.no_grad():
                             for p_target, p in zip(target.parameters(), network.parameters()):
                                 p_target.lerp_(p, config.target_tau)
+
+        if learner.averaged is not None:  # the reported network follows the online one slowly
+            with torch.no_grad():
+                weight = min(1.0, N * T / config.average_horizon)
+                for p_average, p in zip(learner.averaged.parameters(), network.parameters()):
+                    p_average.lerp_(p, weight)
 
         iteration = learner.env_steps // (N * T)
         if on_iteration is not None and iteration % log_every == 0:
