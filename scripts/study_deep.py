@@ -6,6 +6,7 @@ only; no learner reads the model):
     python scripts/study_deep.py nstep --exp adversary    # mean n-step length of the learner's runs
     python scripts/study_deep.py expected --exp adversary # the learner's updates on exact targets
     python scripts/study_deep.py noise --exp adversary    # how precise Q must be to certify
+    python scripts/study_deep.py critical --run DIR       # which wrong actions of a run cost it
 
 ``fit``: how well the default network (64 x 1, one-hot) can represent the exact discounted Q*
 (Adam on every state-action, step size falling to 0), and whether its greedy strategy certifies.
@@ -22,15 +23,22 @@ state instead of per game state); with ``--sampled`` each refresh draws one succ
 per state-action instead (sampling noise, no replay, no exploration). ``noise``: the exact Q*
 plus independent Gaussian noise per state-action (absolute, and relative to |Q*|), three seeds
 each: how precise learned Q-values must be before their greedy strategy certifies.
+``critical``: a train run's checkpoint (``--checkpoint``, in the run dir ``--run``): its greedy
+strategy's wrong controller states (greedy action not optimal in the exact discounted game),
+what the strategy certifies when those with a relative exact gap ≥ r are corrected, for several
+r, and a minimal set of them whose correction alone reaches the optimum at the start, each with
+its exact and learned Q-values: whether a run fails for want of precision or of learning.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
+from omegaconf import OmegaConf
 
 from deepcsrl.configs import compose
 from deepcsrl.envs import BatchedProductEnv
@@ -38,6 +46,7 @@ from deepcsrl.exact import certified_probability, solve_discounted
 from deepcsrl.exact import q_values as exact_q_values
 from deepcsrl.exact.discounted import value_iteration
 from deepcsrl.experiment import build_setup, grid_table
+from deepcsrl.games import CONTROLLER
 from deepcsrl.learn.deep import n_step_transitions
 from deepcsrl.learn.networks import (
     QNetwork,
@@ -47,6 +56,7 @@ from deepcsrl.learn.networks import (
 )
 from deepcsrl.learn.rollout import epsilon_greedy_rollout, greedy_actions, greedy_strategy
 from deepcsrl.product import build_product
+from deepcsrl.run.config import agent_config, new_learner
 from deepcsrl.run.evaluation import grid_mean
 
 
@@ -189,9 +199,59 @@ def noise(setup, product) -> None:
                   + "; ".join(results))
 
 
+def critical(run_dir: Path, checkpoint: str) -> None:
+    overrides = [o for o in OmegaConf.load(run_dir / ".hydra" / "overrides.yaml")
+                 if not o.startswith("hydra")]
+    cfg = compose(list(overrides))
+    setup = build_setup(cfg)
+    product = build_product(setup.game, setup.automaton, setup.discounts)
+    config = agent_config(cfg.agent)
+    env = BatchedProductEnv(product, config.num_envs, config.episode_length)
+    learner = new_learner(cfg, config, env, setup)
+    learner.load_state_dict(torch.load(run_dir / checkpoint, weights_only=False)["learner"])
+    strategy = learner.strategy(env)
+    learned = learner.q_values(torch.arange(product.num_states)).numpy()
+    solution = solve_discounted(product)
+    q_star, v_star = solution.q_values, solution.values
+    best = solution.strategy
+    start = np.array([product.start])
+
+    def at_start(corrected) -> float:
+        fixed = strategy.copy()
+        fixed[corrected] = best[corrected]
+        return certified_probability(product, fixed, sources=start)[product.start]
+
+    states = np.arange(product.num_states)
+    gap = v_star - q_star[states, strategy]
+    relative = gap / np.maximum(np.abs(v_star), 1e-12)
+    wrong = np.flatnonzero((product.owner == CONTROLLER) & (gap > 1e-9))
+    optimum = at_start(wrong)
+    print(f"{run_dir / checkpoint} at {learner.env_steps:,} env steps: certified "
+          f"{at_start([]):.4f} at the start, {optimum:.4f} with all {len(wrong)} wrong "
+          f"controller states corrected")
+    for r in (1e-1, 3e-2, 1e-2, 3e-3, 1e-3):
+        some = wrong[relative[wrong] >= r]
+        print(f"  correcting the {len(some)} with relative gap >= {r:g}: {at_start(some):.4f}")
+    needed = list(wrong)  # drop the smallest gaps first while the optimum holds
+    for s in sorted(wrong, key=lambda s: relative[s]):
+        trial = [x for x in needed if x != s]
+        if at_start(trial) >= optimum - 1e-9:
+            needed = trial
+    print(f"  {len(needed)} corrections alone reach {optimum:.4f}:")
+    for s in needed:
+        a, b = strategy[s], best[s]
+        print(f"    {product.describe(s)}: plays {product.action_name(s, a)} (exact "
+              f"{q_star[s, a]:.4f}, learned {learned[s, a]:.4f}), best "
+              f"{product.action_name(s, b)} (exact {q_star[s, b]:.4f}, learned "
+              f"{learned[s, b]:.4f}); relative gap {relative[s]:.3g}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("study", choices=("fit", "sweeps", "nstep", "expected", "noise"))
+    parser.add_argument("study", choices=("fit", "sweeps", "nstep", "expected", "noise",
+                                          "critical"))
+    parser.add_argument("--run", type=Path, help="critical: a train run's dir")
+    parser.add_argument("--checkpoint", default="checkpoint.pt", help="critical: its file")
     parser.add_argument("--exp", default="adversary")
     parser.add_argument("--steps", type=int, default=20_000, help="fit, expected: Adam steps")
     parser.add_argument("--counts", type=int, nargs="+",
@@ -205,6 +265,10 @@ def main() -> None:
                         help="Hydra overrides, e.g. discounts.gamma_b=0.995")
     args = parser.parse_args()
     torch.set_num_threads(1)
+    if args.study == "critical":
+        if args.run is None:
+            parser.error("critical needs --run DIR")
+        return critical(args.run, args.checkpoint)
     cfg = compose([f"+exp={args.exp}", *args.overrides])
     setup = build_setup(cfg)
     product = build_product(setup.game, setup.automaton, setup.discounts)
