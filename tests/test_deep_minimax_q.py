@@ -197,3 +197,22 @@ def test_advantage_learning_target_subtracts_the_gap_to_the_best_action():
     y = minimax_targets(batch, table, table, True, action_gap=0.5, mask=mask, owner=owner)
     # controller: V = 3, Q = 2 → -0.5 · 1; environment: V = 1, Q = 2 → -0.5 · (-1)
     assert y.tolist() == [-0.5, 0.5]
+
+
+@pytest.mark.parametrize("end", [None, 0.0])
+def test_advantage_learning_beta_follows_its_schedule(end):
+    product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
+    env = BatchedProductEnv(product, 16, max_steps=20, seed=0)
+    config = DeepConfig(total_steps=16 * 4 * 10, num_envs=16, n_step=4, hidden=8,
+                        buffer_size=1000, batch_size=32, learning_starts=0, gradient_steps=1,
+                        action_gap=0.8, action_gap_end=end)
+    learner = DeepLearner(env, config, product_features(env, one_hot_game_features(4)), seed=0)
+    env.reset()
+    seen = []
+    train_deep(env, config, learner, lambda _, stats: seen.append(stats["action_gap"]),
+               log_every=1)
+    # β of iteration i is set from the env steps before it: 0.8 · (1 − i/10) when falling to 0
+    expected = [0.8] * 10 if end is None else [0.8 * (1 - i / 10) for i in range(10)]
+    assert seen == pytest.approx(expected)
+    with pytest.raises(ValueError, match="action_gap_end"):
+        DeepConfig(action_gap_end=1.0)

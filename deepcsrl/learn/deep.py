@@ -103,6 +103,11 @@ class DeepConfig:
     action_gap: float = 0.0
     """β of advantage learning: the target subtracts ``β · (V(s) − Q(s, a))`` (target network),
     widening every gap to the best action by ``1/(1−β)`` (see :class:`TabularConfig`)."""
+    action_gap_end: float | None = None
+    """β falls linearly from ``action_gap`` to this over ``total_steps`` (null: constant), so that
+    advantage learning's early growth of values can end as plain minimax-Q, whose greedy action
+    is not held by the widened gaps (tabular and deep advantage learning both ended stuck on a
+    sub-optimal action on adversary, README)."""
     loss: str = "mse"
     """``mse`` regresses the mean of stochastic targets; ``huber`` is biased towards their median
     once errors exceed ``huber_delta`` (measured: 0.86 learned for a value of 0.57)."""
@@ -146,7 +151,7 @@ class DeepConfig:
             "buffer_size", "batch_size", "gradient_steps", "target_update_every")},
         "learning_starts": (0, None, "[]"), "learning_rate": (0, None, "()"),
         "learning_rate_end": (0, None, "[]"), "target_tau": (0, 1, "(]"),
-        "action_gap": (0, 1, "[)"), "huber_delta": (0, None, "()"),
+        "action_gap": (0, 1, "[)"), "action_gap_end": (0, 1, "[)"), "huber_delta": (0, None, "()"),
         "max_grad_norm": (0, None, "()"), "epsilon_start": (0, 1, "[]"),
         "epsilon_end": (0, 1, "[]"), "exploration_fraction": (0, 1, "(]"),
         "reward_scale": (0, None, "()"), "average_horizon": (0, None, "[]"),
@@ -350,6 +355,8 @@ def train_deep(
                                         learner.env_steps / config.total_steps)
         for group in learner.optimizer.param_groups:
             group["lr"] = learning_rate
+        action_gap = config.action_gap if config.action_gap_end is None else linear_schedule(
+            config.action_gap, config.action_gap_end, learner.env_steps / config.total_steps)
 
         # --- act: T steps of ε-greedy play for whichever player owns each play's state
         with phase("act"):
@@ -385,7 +392,7 @@ def train_deep(
                     batch = buffer.sample(config.batch_size, learner.generator)
                 with phase("targets"):
                     y = minimax_targets(batch, network, target, config.double_q,
-                                        config.action_gap, env.action_mask, env.owner,
+                                        action_gap, env.action_mask, env.owner,
                                         value_bound=learner.value_bound if config.clamp_targets
                                         else None)
                 with phase("update"):
@@ -409,7 +416,7 @@ def train_deep(
 
         iteration = learner.env_steps // (N * T)
         if on_iteration is not None and iteration % log_every == 0:
-            stats = {"epsilon": epsilon, "learning_rate": learning_rate,
+            stats = {"epsilon": epsilon, "learning_rate": learning_rate, "action_gap": action_gap,
                      "td_loss": float(loss.detach()),  # the one host sync
                      "gradient_steps": learner.gradient_steps}
             if on_iteration(learner, stats) is False:
