@@ -5,7 +5,8 @@ Hydra's ConfigStore as the structured config ``agent/<name>_schema``.
 _self_]``); every option and its default is a field of :class:`~deepcsrl.learn.deep.DeepConfig` or
 :class:`~deepcsrl.learn.tabular.TabularConfig`, documented there (``deepcsrl-train --cfg job``
 prints the composed values). Hydra itself then refuses an option the agent does not have
-(``agent.nonsense=1`` and ``+agent.nonsense=1`` alike).
+(``agent.nonsense=1``); ``+agent.nonsense=1`` appends past the schema (Hydra opens the struct to
+append), so :func:`deepcsrl.run.config.agent_config` refuses that form.
 
 The schema's fields are typed ``Any``: values are coerced and checked in one place,
 :func:`deepcsrl.options.build_config` (types from the dataclass's annotations, ranges from its
