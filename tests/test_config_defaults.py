@@ -17,8 +17,6 @@ from deepcsrl.learn.networks import QNetwork
 from deepcsrl.learn.tabular import TabularConfig
 from deepcsrl.run.config import AGENTS, agent_config
 
-RUN_KEYS = {"name", "eval_every", "encoding"}  # read by the run layer, not the learner
-
 
 @pytest.mark.parametrize("name", sorted(AGENTS))
 def test_the_composed_agent_is_the_dataclass_defaults(name):
@@ -59,7 +57,8 @@ def test_qnetwork_defaults_are_deep_configs():
 def test_per_game_agent_settings_name_real_fields():
     for path in sorted((CONFIG_DIR / "agent_game").glob("*.yaml")):
         agent = path.stem.split("_")[0]
-        fields = {f.name for f in dataclasses.fields(AGENTS[agent])} | RUN_KEYS
+        fields = {f.name for f in dataclasses.fields(AGENTS[agent])} | {"name",
+                                                                        *RUN_OPTIONS[agent]}
         unknown = set(OmegaConf.load(path)) - fields
         assert not unknown, f"{path.name} sets {sorted(unknown)}, not fields of {agent}"
 

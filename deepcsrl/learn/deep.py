@@ -255,6 +255,14 @@ def adam(parameters, learning_rate: float, fused: bool = False) -> torch.optim.A
     return torch.optim.Adam(parameters, lr=learning_rate)
 
 
+@torch.no_grad()
+def follow(slow: nn.Module, fast: nn.Module, weight: float) -> None:
+    """Move every parameter of ``slow`` the fraction ``weight`` towards ``fast``'s (Polyak
+    averaging: the target network, and the weight average)."""
+    for p_slow, p_fast in zip(slow.parameters(), fast.parameters()):
+        p_slow.lerp_(p_fast, weight)
+
+
 def n_step_transitions(rewards, discounts, states, next_states, greedy_taken, cut,
                        consistent: bool = False):
     """Transitions that run on through greedy steps. All inputs ``[T, N]``; returns the return,
@@ -404,15 +412,10 @@ def train_deep(
                     learner.optimizer.step()
                     learner.gradient_steps += 1
                     if learner.gradient_steps % config.target_update_every == 0:
-                        with torch.no_grad():
-                            for p_target, p in zip(target.parameters(), network.parameters()):
-                                p_target.lerp_(p, config.target_tau)
+                        follow(target, network, config.target_tau)
 
         if learner.averaged is not None:  # the reported network follows the online one slowly
-            with torch.no_grad():
-                weight = min(1.0, N * T / config.average_horizon)
-                for p_average, p in zip(learner.averaged.parameters(), network.parameters()):
-                    p_average.lerp_(p, weight)
+            follow(learner.averaged, network, min(1.0, N * T / config.average_horizon))
 
         iteration = learner.env_steps // (N * T)
         if on_iteration is not None and iteration % log_every == 0:
