@@ -13,7 +13,8 @@ Files in the run directory:
   ``eval/worst_gap`` (the greedy strategy against the exact discounted game), ``eval/seconds``
   (the certification's wall time), ``eval/mixed_certified_probability/tolerance_τ``, the
   strategy figure at every evaluation, and the hyper-parameters.
-* ``checkpoint.pt`` (latest, atomic: learner state, env state, generators, history) and
+* ``checkpoint.pt`` (latest, atomic: learner state, env state, generators, history, and the
+  snapshots of certifications still in flight, which a resumed run certifies first) and
   ``best_checkpoint.pt`` (best certified at the start).
 * ``curve.png`` (certified probability at every evaluation so far) and ``strategy.png`` (the
   latest evaluated strategy), ``train_result.json`` at the end.
@@ -90,11 +91,14 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
         q = current.q_values(torch.tensor([product.start], device=env.device))[0]
         return float(q[env.action_mask[product.start]].max())
 
-    def checkpoint(path: Path, state: dict) -> None:
-        """Write ``state`` (:func:`checkpoint_state`) with the train loop's own part."""
+    def checkpoint(path: Path, state: dict, pending: list | None = None) -> None:
+        """Write ``state`` (:func:`checkpoint_state`) with the train loop's own part;
+        ``pending``: the ``(snapshot, keep)`` of certifications still in flight, which a resumed
+        run certifies first (so a checkpoint never waits for them, and no evaluation is lost)."""
         write_checkpoint(path, state, {
             "agent": cfg.agent.name, "identity": run_identity(cfg), "best": record.best,
             "next_eval": next_eval, "history": record.history, "hydra_files": run_files,
+            "pending": pending or [],
             "learning_seconds": learning_seconds + time.perf_counter() - learning_started})
 
     def enter(result, state_then) -> None:
@@ -148,8 +152,10 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
                         certified=record.history[-1]["certified_probability"] if record.history
                         else float("nan"), best=max(record.best["certified_probability"], 0))
         if time.perf_counter() - last_checkpoint >= float(cfg.train.checkpoint_every_s):
-            collect(wait=True)  # a checkpoint's history misses no evaluation
-            checkpoint(out_dir / "checkpoint.pt", checkpoint_state(current, env))
+            # no waiting for a certification in flight (at N = 20 one takes minutes): it
+            # travels in the checkpoint and a resumed run certifies it first
+            checkpoint(out_dir / "checkpoint.pt", checkpoint_state(current, env),
+                       pending=None if background is None else background.in_flight())
             last_checkpoint = time.perf_counter()
         return stop_rule.within_budget(step)
 
@@ -159,6 +165,13 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
     learning_started = time.perf_counter()
     background = (BackgroundCertifier(evaluator) if certify_in_background(cfg, product)
                   else None)
+    for snapshot, state in [] if run.saved is None else run.saved.get("pending", []):
+        # certifications the checkpoint's run had in flight come first, in order
+        if background is None:
+            enter(evaluator.certify(snapshot), lambda state=state: state)
+        else:
+            for result, kept in background.submit(snapshot, keep=state):
+                enter(result, lambda kept=kept: kept)
     try:
         with stop_rule.installed():
             try:

@@ -169,7 +169,7 @@ class BackgroundCertifier:
     :meth:`submit` hands over a snapshot (waiting first for the previous one, if it is still
     running: at most one certification is in flight, so memory stays bounded and a certification
     slower than ``train.eval_every`` shows up as a wait, logged once); :meth:`finished` returns
-    what has come back. Each snapshot travels with ``keep`` (e.g. the learner's state, for
+    what has come back, :meth:`in_flight` what has not. Each snapshot travels with ``keep`` (e.g. the learner's state, for
     ``best_checkpoint.pt``), returned beside its evaluation. If the worker dies (e.g. killed for
     memory), the evaluation is done in this process instead, and all later ones too.
     """
@@ -215,6 +215,12 @@ class BackgroundCertifier:
                 evaluation = self.evaluator.certify(snapshot)
             done.append((evaluation, keep))
         return done
+
+    def in_flight(self) -> list[tuple[Snapshot, object]]:
+        """``(snapshot, keep)`` of every submitted snapshot that :meth:`finished` has not returned
+        yet, in order: what a checkpoint carries, so that a resumed run certifies them again
+        instead of the learner waiting for them before each checkpoint."""
+        return [(snapshot, keep) for snapshot, _, keep in self.pending]
 
     def _broken(self) -> None:
         if self.pool is not None:
