@@ -68,6 +68,10 @@ def test_per_game_agent_settings_apply_to_their_agent_and_game_only():
     assert compose(["+exp=adversary10", "agent.encoding=one_hot"]).agent.encoding == "one_hot"
     assert compose(["+exp=adversary"]).agent.encoding == "one_hot"
     assert "encoding" not in compose(["+exp=adversary10", "agent=tabular"]).agent
+    # N = 20: evaluations spaced out for both learners (a certification takes minutes there)
+    assert compose(["+exp=adversary20", "agent=tabular"]).train.eval_every == 2e8
+    assert compose(["+exp=adversary20"]).train.eval_every == 1e7
+    assert compose(["+exp=adversary10", "agent=tabular"]).train.eval_every == 5e7
 
 
 def test_tabular_defaults_freeze_at_the_end():

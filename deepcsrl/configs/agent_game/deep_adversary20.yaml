@@ -6,3 +6,6 @@
 # steps 2.5x faster (measured in session 3, issue 9; the README's "Per-game agent settings").
 # Override with agent.encoding=one_hot.
 encoding: grid
+# One certification at N = 20 takes 2-4 minutes (500,528 product states, in the background
+# process); at the default 4e6 steps (2-3 minutes of learning here) the learner waited for each.
+eval_every: 1e7
