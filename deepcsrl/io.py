@@ -9,6 +9,8 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
+
 
 def write_atomic(path: str | os.PathLike, write: Callable[[str], None]) -> Path:
     """Call ``write(temporary_path)``, then move the result onto ``path`` in one step.
@@ -50,3 +52,9 @@ def finite_or_none(value):
     if isinstance(value, (list, tuple)):
         return [finite_or_none(v) for v in value]
     return value
+
+
+def save_array(path: str | os.PathLike, array: np.ndarray) -> None:
+    """``np.save`` to exactly ``path`` (``np.save`` given a name appends ``.npy`` to it)."""
+    with open(path, "wb") as handle:
+        np.save(handle, array)

@@ -37,7 +37,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from deepcsrl.experiment import configured_discounts_check
-from deepcsrl.io import finite_or_none, write_json
+from deepcsrl.io import finite_or_none, save_array, write_atomic, write_json
 from deepcsrl.run.checkpoints import (
     CHECKPOINT_VERSION,
     checkpoint_state,
@@ -107,6 +107,10 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
         figures and the log."""
         if record.add(result, may_be_best=stop_rule.diverged is None):
             checkpoint(out_dir / "best_checkpoint.pt", state_then())
+        if result.error is not None:  # kept, so that the solver failure can be reproduced
+            kept = out_dir / f"uncertified_strategy_{result.env_steps}.npy"
+            write_atomic(kept, lambda temporary: save_array(temporary, result.strategy))
+            log.error("the strategy the exact module could not certify is in %s", kept)
         scalars.evaluation(result, record.best["certified_probability"])
         figures.strategy(result)
         figures.curve(record.history, f"{cfg.agent.name}, seed {cfg.seed}")

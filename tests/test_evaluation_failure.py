@@ -19,11 +19,12 @@ TINY = ["+exp=robust", "agent=tabular", "agent.total_steps=120000", "agent.num_e
 
 def test_a_failed_certification_is_marked_and_the_run_goes_on(tmp_path, monkeypatch, caplog):
     certify = evaluation.certified_probability
-    calls = []
+    calls, refused = [], []
 
     def flaky(product, strategy, sources=None):
         calls.append(np.ndim(strategy))
         if len([c for c in calls if c == 1]) == 2 and np.ndim(strategy) == 1:
+            refused.append(strategy)
             raise SolverError("sparse solve of 7 unknowns did not converge (simulated)")
         return certify(product, strategy, sources)
 
@@ -42,3 +43,8 @@ def test_a_failed_certification_is_marked_and_the_run_goes_on(tmp_path, monkeypa
     written = json.loads((tmp_path / "train_result.json").read_text())
     assert written["history"][1]["certified_probability"] is None  # JSON has no nan
     assert (tmp_path / "curve.png").stat().st_size > 0
+    # the strategy that could not be certified is kept for reproducing the failure
+    kept = np.load(tmp_path / f"uncertified_strategy_{failed['env_steps']}.npy")
+    np.testing.assert_array_equal(kept, refused[0])
+    assert sorted(p.name for p in tmp_path.glob("uncertified_strategy_*")) == \
+        [f"uncertified_strategy_{failed['env_steps']}.npy"]
