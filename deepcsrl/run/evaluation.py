@@ -170,8 +170,9 @@ class BackgroundCertifier:
     running: at most one certification is in flight, so memory stays bounded and a certification
     slower than ``train.eval_every`` shows up as a wait, logged once); :meth:`finished` returns
     what has come back, :meth:`in_flight` what has not. Each snapshot travels with ``keep``
-    (e.g. the learner's state, for ``best_checkpoint.pt``), returned beside its evaluation. If the worker dies (e.g. killed for
-    memory), the evaluation is done in this process instead, and all later ones too.
+    (e.g. the learner's state, for ``best_checkpoint.pt``), returned beside its evaluation. If
+    the worker dies (e.g. killed for memory), the evaluation is done in this process instead,
+    and all later ones too.
     """
 
     def __init__(self, evaluator: Evaluator) -> None:
