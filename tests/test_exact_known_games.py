@@ -9,7 +9,7 @@ from deepcsrl.exact import (
     optimum_bounds,
     solve_discounted,
 )
-from deepcsrl.exact.mdp import MDP, end_components, max_reachability
+from deepcsrl.exact.mdp import MDP, end_components, evaluate_reachability, max_reachability
 from deepcsrl.games import (
     CONTROLLER,
     ENVIRONMENT,
@@ -120,6 +120,19 @@ def test_end_components_and_reachability_on_a_small_mdp():
     values, strategy = max_reachability(mdp, np.array([False, True, False, False]))
     assert values.tolist() == pytest.approx([1.0, 1.0, 0.5, 0.0])  # from 0 keep trying a
     assert strategy[0] == 0
+
+
+def test_a_strategy_that_loops_away_from_the_target_is_worth_zero_there():
+    # 0 -a-> 1, 0 -b-> 2 (target); 1 -a-> 0, 1 -b-> 2: both can reach the target, but the
+    # strategy (a, a) loops 0 <-> 1 forever: a singular system unless the loop is seen as 0
+    successors = np.array([[[1], [2]], [[0], [2]], [[2], [2]]])
+    probabilities = np.array([[[1.0], [1.0]], [[1.0], [1.0]], [[1.0], [0.0]]])
+    mdp = MDP(successors, probabilities, probabilities.sum(axis=2) > 0)
+    target = np.array([False, False, True])
+    values = evaluate_reachability(mdp, np.array([0, 0, 0]), target, np.zeros(3, dtype=bool))
+    assert values.tolist() == [0.0, 0.0, 1.0]
+    assert evaluate_reachability(mdp, np.array([0, 1, 0]), target,
+                                 np.zeros(3, dtype=bool)).tolist() == [1.0, 1.0, 1.0]
 
 
 @pytest.mark.parametrize("case", ["robust", "adversary"])

@@ -121,10 +121,18 @@ def _distance_to(mdp: MDP, target: np.ndarray) -> np.ndarray:
 def evaluate_reachability(mdp: MDP, strategy: np.ndarray, target: np.ndarray,
                           zero: np.ndarray, guess: np.ndarray | None = None) -> np.ndarray:
     """Probability of reaching ``target`` under a pure strategy, given the states ``zero`` that
-    cannot reach it; the remaining states must reach ``target ∪ zero`` almost surely."""
+    cannot reach it under any strategy.
+
+    States from which the strategy itself has no path to ``target`` get 0 too: without that, a
+    strategy that closes a loop never leaving the undecided states (a policy-iteration switch
+    on round-off can) makes the linear system singular, and BiCGSTAB diverges on it (seen on
+    N = 20 products: relative residuals of 10^10 on 143k-state blocks)."""
     n = mdp.num_states
     values = target.astype(float)
-    maybe = np.flatnonzero(~target & ~zero)
+    played = np.zeros_like(mdp.mask)
+    played[np.arange(n), strategy] = True
+    stuck = ~can_reach(mdp, target, played & mdp.mask)
+    maybe = np.flatnonzero(~target & ~zero & ~stuck)
     if maybe.size == 0:
         return values
     succ = mdp.successors[maybe, strategy[maybe]]  # [m, K]
