@@ -135,6 +135,42 @@ def test_a_strategy_that_loops_away_from_the_target_is_worth_zero_there():
                                  np.zeros(3, dtype=bool)).tolist() == [1.0, 1.0, 1.0]
 
 
+def test_policy_iteration_backs_off_when_an_evaluation_fails(monkeypatch, caplog):
+    """A strategy whose linear system cannot be solved (on large products: nearly absorbing loops
+    closed by switches on round-off gains) sends max_reachability back to the last strategy it
+    evaluated, with coarser switching; the first evaluation failing is an error."""
+    import deepcsrl.exact.mdp as mdp_module
+    from deepcsrl.errors import SolverError
+
+    # 0 -a-> {1 (target), 3 (sink)}, 0 -b-> 2 -> 1: policy iteration starts with a (one step
+    # closer), then switches to b
+    successors = np.array([[[1, 3], [2, 0]], [[1, 0], [1, 0]], [[1, 0], [1, 0]],
+                           [[3, 0], [3, 0]]])
+    probabilities = np.array([[[.5, .5], [1, 0]], [[1, 0], [0, 0]], [[1, 0], [0, 0]],
+                              [[1, 0], [0, 0]]])
+    mdp = MDP(successors, probabilities, probabilities.sum(axis=2) > 0)
+    target = np.array([False, True, False, False])
+    evaluate, calls = mdp_module.evaluate_reachability, []
+
+    def failing_on(call):
+        def evaluate_or_fail(*args, **kwargs):
+            calls.append(1)
+            if len(calls) == call:
+                raise SolverError("sparse solve did not converge (simulated)")
+            return evaluate(*args, **kwargs)
+        return evaluate_or_fail
+
+    monkeypatch.setattr(mdp_module, "evaluate_reachability", failing_on(2))
+    with caplog.at_level("WARNING"):
+        values, strategy = max_reachability(mdp, target)
+    assert values.tolist() == [1.0, 1.0, 1.0, 0.0] and strategy[0] == 1 and len(calls) == 3
+    assert "back to the last strategy evaluated" in caplog.text
+    calls.clear()
+    monkeypatch.setattr(mdp_module, "evaluate_reachability", failing_on(1))
+    with pytest.raises(SolverError, match="simulated"):
+        max_reachability(mdp, target)
+
+
 @pytest.mark.parametrize("case", ["robust", "adversary"])
 def test_case_studies_are_solved_exactly_at_every_state(case):
     if case == "robust":

@@ -8,6 +8,7 @@ action). Everything is vectorized with numpy and scipy's sparse graph algorithms
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,6 +18,12 @@ from scipy.sparse.csgraph import connected_components
 from deepcsrl.errors import SolverError
 from deepcsrl.exact import linear
 from deepcsrl.graphs import reachable
+
+log = logging.getLogger(__name__)
+
+COARSE_TOLERANCE = 1e-9
+"""Smallest gain a policy-iteration switch needs after a strict iteration failed (see
+:func:`max_reachability`)."""
 
 
 @dataclass(frozen=True)
@@ -149,11 +156,18 @@ def evaluate_reachability(mdp: MDP, strategy: np.ndarray, target: np.ndarray,
 
 
 def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
-                     max_iterations: int = 1000) -> tuple[np.ndarray, np.ndarray]:
+                     max_iterations: int = 1000,
+                     coarse_tolerance: float = COARSE_TOLERANCE) -> tuple[np.ndarray, np.ndarray]:
     """Maximal probability of reaching ``target`` from every state, by policy iteration.
 
     The first strategy moves closer to the target (so it reaches target or a zero state almost
-    surely and its linear system is non-singular); strict improvements keep that property.
+    surely and its linear system is non-singular); strict improvements keep that property in
+    exact arithmetic. In floating point, switches on gains at the ``tolerance`` can close loops
+    that leave the undecided states only with probability ~10^-12 per step (seen on N = 20
+    products: BiCGSTAB diverges on the nearly singular system). When an evaluation fails so,
+    the iteration goes back to the last strategy it could evaluate and from then on switches
+    only on gains above ``coarse_tolerance`` (logged). Results are unchanged wherever the
+    strict iteration succeeds.
 
     Returns:
         ``(values [n], strategy [n])``.
@@ -164,9 +178,18 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
     closer = (distance[mdp.successors] == (distance - 1)[:, None, None]) & (mdp.probabilities > 0)
     closer = closer.any(axis=2) & mdp.mask
     strategy = np.where(closer.any(axis=1), closer.argmax(axis=1), mdp.mask.argmax(axis=1))
-    values = None
+    values, solved = None, None  # solved: (strategy, values) of the last evaluation that worked
     for _ in range(max_iterations):
-        values = evaluate_reachability(mdp, strategy, target, zero, guess=values)
+        try:
+            values = evaluate_reachability(mdp, strategy, target, zero, guess=values)
+            solved = (strategy, values)
+        except SolverError as failure:
+            if solved is None or tolerance >= coarse_tolerance:
+                raise
+            log.warning("max_reachability: %s after switches on gains of %.0e; back to the last "
+                        "strategy evaluated, switching only on gains above %.0e", failure,
+                        tolerance, coarse_tolerance)
+            (strategy, values), tolerance = solved, coarse_tolerance
         q = (mdp.probabilities * values[mdp.successors]).sum(axis=2)
         q = np.where(mdp.mask, q, -np.inf)
         current = q[np.arange(mdp.num_states), strategy]
