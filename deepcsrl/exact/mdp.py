@@ -132,8 +132,8 @@ def evaluate_reachability(mdp: MDP, strategy: np.ndarray, target: np.ndarray,
 
     States from which the strategy itself has no path to ``target`` get 0 too: without that, a
     strategy that closes a loop never leaving the undecided states (a policy-iteration switch
-    on round-off can) makes the linear system singular, and BiCGSTAB diverges on it (seen on
-    N = 20 products: relative residuals of 10^10 on 143k-state blocks)."""
+    on round-off can) makes the linear system singular. (Loops that leave only with a tiny
+    probability are :func:`max_reachability`'s to avoid.)"""
     n = mdp.num_states
     values = target.astype(float)
     played = np.zeros_like(mdp.mask)
