@@ -4,8 +4,9 @@
     python scripts/bench_learn.py --sizes 5 10 --steps 2000000 --devices cpu
     python scripts/bench_learn.py --agents deep agent.gradient_steps=8   # overrides last
 
-Each row builds what ``train.py +exp=<case> agent=<agent> device=<device>`` learns with (the
-product at the configured discounts, the configured encoding; no exact solve), runs the learner
+Each row builds what ``train.py +exp=<case> agent=<agent> device=<device>`` learns with (the train
+command's own ``build_run`` with ``train.optimum=skip``: the product at the configured
+discounts, the configured encoding, no exact solve), runs the learner
 for ``--warmup`` env steps untimed (allocation, the first kernels, the replay buffer filling),
 then times ``--steps`` env steps (``--tabular-steps`` for tabular) and prints env steps/s and
 gradient steps/s (tabular makes no gradient steps: its Q-table takes one update per env step).
@@ -18,16 +19,15 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import tempfile
 import time
+from pathlib import Path
 
 import torch
 from hydra import compose, initialize_config_dir
 
 from deepcsrl.configs import CONFIG_DIR
-from deepcsrl.envs import BatchedProductEnv
-from deepcsrl.experiment import build_setup
-from deepcsrl.product import build_product
-from deepcsrl.run.config import agent_config, new_learner
+from deepcsrl.run.config import build_run
 
 CASES = {5: "adversary", 10: "adversary10", 20: "adversary20"}
 
@@ -43,17 +43,12 @@ def bench(size: int, agent: str, device: str, warmup: int, steps: int,
     gradient steps/s."""
     with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
         cfg = compose("config", overrides=[f"+exp={CASES[size]}", f"agent={agent}",
-                                           f"device={device}", *overrides])
-    setup = build_setup(cfg)
-    product = build_product(setup.game, setup.automaton, setup.discounts,
-                            max_states=setup.max_product_states)
-    config = agent_config(cfg.agent)
+                                           f"device={device}", "train.optimum=skip", *overrides])
+    with tempfile.TemporaryDirectory() as run_dir:  # a fresh run: nothing is written there
+        run = build_run(cfg, Path(run_dir))
+    learner, env, config = run.learner, run.env, run.config
     # learning starts within the warm-up, so the timed part makes its gradient steps
     extra = {"learning_starts": min(config.learning_starts, warmup // 2)} if agent == "deep" else {}
-    env = BatchedProductEnv(product, config.num_envs, config.episode_length, random_start=True,
-                            device=device, seed=0)
-    learner = new_learner(cfg, dataclasses.replace(config, **extra), env, setup)
-    env.reset()
     # untimed warm-up, then the timed part; no callbacks, so no host syncs but the learner's own
     learner.config = dataclasses.replace(config, total_steps=warmup, **extra)
     learner.learn(env)
@@ -66,7 +61,7 @@ def bench(size: int, agent: str, device: str, warmup: int, steps: int,
     seconds = time.perf_counter() - started
     env_steps = learner.env_steps - steps_then
     gradient_steps = getattr(learner, "gradient_steps", 0) - gradient_then
-    return {"product": product.num_states, "env_steps": env_steps, "seconds": seconds,
+    return {"product": run.product.num_states, "env_steps": env_steps, "seconds": seconds,
             "sps": env_steps / seconds,
             "gradient_steps": gradient_steps / seconds if agent == "deep" else None}
 
@@ -81,11 +76,9 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=2_000_000, help="timed env steps (deep)")
     parser.add_argument("--tabular-steps", type=int, default=20_000_000,
                         help="timed env steps (tabular, ~10x faster per step)")
-    parser.add_argument("--threads", type=int, default=1,
-                        help="torch CPU threads (the train command's default is 1)")
-    parser.add_argument("overrides", nargs="*", help="Hydra overrides for every row")
+    parser.add_argument("overrides", nargs="*",
+                        help="Hydra overrides for every row (e.g. threads=2; default 1, as train)")
     args = parser.parse_args()
-    torch.set_num_threads(args.threads)
     missing = [d for d in args.devices if d.startswith("cuda") and not torch.cuda.is_available()]
     if missing:
         parser.error(f"no CUDA device here for --devices {' '.join(missing)}")
