@@ -121,16 +121,20 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
                  "unknown" if bounds is None else f"{evaluator.optimum:.4f}", result.grid_mean,
                  "?" if result.wrong_states is None else result.wrong_states, result.seconds)
 
-    def evaluate(current) -> None:
-        """Certify the learner's strategy: here and now, or handed to the background process
-        (entered when it comes back, a later callback)."""
-        snapshot = evaluator.snapshot(current, env)
+    def certify(snapshot, state_then) -> None:
+        """Certify ``snapshot`` here and now, or hand it to the background process (entered
+        when it comes back, a later callback); ``state_then()``: the learner as it was read."""
         if background is None:
-            enter(evaluator.certify(snapshot), lambda: checkpoint_state(current, env))
+            enter(evaluator.certify(snapshot), state_then)
             return
-        frozen = checkpoint_state(current, env, frozen=True)
-        for result, state in background.submit(snapshot, keep=frozen):
+        for result, state in background.submit(snapshot, keep=state_then()):
             enter(result, lambda state=state: state)
+
+    def evaluate(current) -> None:
+        """Certify the learner's strategy now (a copy of its state travels with a snapshot
+        certified in the background, since learning goes on meanwhile)."""
+        certify(evaluator.snapshot(current, env),
+                lambda: checkpoint_state(current, env, frozen=background is not None))
 
     def collect(wait: bool = False) -> None:
         """Enter what the background process has certified (with ``wait``: everything)."""
@@ -170,12 +174,7 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
     background = (BackgroundCertifier(evaluator) if certify_in_background(cfg, product)
                   else None)
     for snapshot, state in [] if run.saved is None else run.saved.get("pending", []):
-        # certifications the checkpoint's run had in flight come first, in order
-        if background is None:
-            enter(evaluator.certify(snapshot), lambda state=state: state)
-        else:
-            for result, kept in background.submit(snapshot, keep=state):
-                enter(result, lambda kept=kept: kept)
+        certify(snapshot, lambda state=state: state)  # what the checkpoint had in flight, first
     try:
         with stop_rule.installed():
             try:
