@@ -19,6 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 from deepcsrl.errors import DeepCSRLError
 from deepcsrl.exact import OptimumBounds, optimum_bounds
 from deepcsrl.exact.cache import OptimumCache
+from deepcsrl.exact.mdp import check_backend
 from deepcsrl.games import GridGame, adversary_family_map, adversary_game, load_map, robust_game
 from deepcsrl.games.grid import OBSTACLE
 from deepcsrl.logic import Translation, translate_with_candidates
@@ -33,12 +34,14 @@ class ConfigError(DeepCSRLError, ValueError):
 
 @dataclass(frozen=True)
 class Setup:
-    """The model-side objects of an experiment."""
+    """The model-side objects of an experiment, and how the exact module solves
+    (``exact_backend``, one of :data:`deepcsrl.exact.mdp.BACKENDS`)."""
 
     grid: GridGame
     translation: Translation
     discounts: Discounts
     max_product_states: int
+    exact_backend: str = "auto"
 
     @property
     def game(self):
@@ -98,12 +101,17 @@ def discounts_from(cfg: DictConfig) -> Discounts:
 
 
 def build_setup(cfg: DictConfig) -> Setup:
+    backend = str(OmegaConf.select(cfg, "exact.backend", default="auto"))
+    try:
+        check_backend(backend)
+    except DeepCSRLError as error:
+        raise ConfigError(str(error)) from None
     grid = build_grid_game(cfg.game)
     timeout = cfg.automaton.get("timeout_s")
     translation = translate_with_candidates(str(cfg.spec.formula),
                                             max_states=int(cfg.automaton.max_states),
                                             timeout_s=None if timeout is None else float(timeout))
-    return Setup(grid, translation, discounts_from(cfg), int(cfg.product.max_states))
+    return Setup(grid, translation, discounts_from(cfg), int(cfg.product.max_states), backend)
 
 
 def discount_schedule(cfg: DictConfig) -> list[Discounts]:
@@ -202,7 +210,7 @@ def optimum(cfg: DictConfig, setup: Setup) -> OptimumBounds:
     try:
         bounds = optimum_bounds(setup.game, setup.automaton, schedule,
                                 max_states=setup.max_product_states, tolerance=tolerance,
-                                on_attempt=report)
+                                on_attempt=report, backend=setup.exact_backend)
     finally:
         progress.close()
     if cache is not None:

@@ -1,70 +1,120 @@
-"""Certification of learners' strategies: the whole product vs only what the strategy reaches
-from the evaluated states (the start and the grid table's cells, as a training run evaluates).
+"""Certification of learners' strategies: its time, whether it returns at all, and the whole
+product vs only what the strategy reaches from the evaluated states (the start and the grid
+table's cells, as a training run evaluates).
 
     python scripts/bench_certify.py                  # adversary family N = 5, 10
     python scripts/bench_certify.py --sizes 10 20 --strategies 2
+    python scripts/bench_certify.py --sizes 20 --strategies 10 --trained 4096000 --certify whole
+    python scripts/bench_certify.py --sizes 20 --backend native    # the native solver only
 
-For each size: the greedy strategies of untrained networks (several seeds, the default network
-and one-hot encoding) and uniformly random controller strategies, each certified on the whole
-product and restricted; prints the seconds of both, their ratio, how many states the restricted
-one solved, and the largest difference on the evaluated states (it must be round-off). Not a
-test: the figures depend on the machine.
+For each size, the strategies certified are: the greedy strategies of untrained networks (the
+deep learner the train command builds for that experiment, one per seed: its configured network
+and encoding), uniformly random controller strategies (``--strategies`` of each kind), and the
+greedy strategies of deep learners trained for each of ``--trained`` env steps (seed 0, the
+experiment's configuration and schedule, stopped there as a run's evaluation finds it). Each is
+certified on the whole product and/or restricted to the evaluated states (``--certify``) by the
+exact module's ``--backend``; prints the seconds, the probability at the start, how many
+states the restricted certification solved and the largest difference between the two on the
+evaluated states (it must be round-off). A certification that raises (``SolverError``: a linear
+solve or iteration that does not converge) is printed as FAILED and counted; the last line says
+for how many strategies every certification returned. Not a test: the figures depend on the machine.
 """
 
 from __future__ import annotations
 
 import argparse
+import tempfile
 import time
+from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import torch
+from hydra import compose, initialize_config_dir
 
-from deepcsrl.configs import compose
-from deepcsrl.envs import BatchedProductEnv
+from deepcsrl.configs import CONFIG_DIR
+from deepcsrl.errors import DeepCSRLError
 from deepcsrl.exact import certified_probability
-from deepcsrl.experiment import build_setup, evaluated_states
-from deepcsrl.learn.networks import QNetwork, one_hot_game_features, product_features
-from deepcsrl.learn.rollout import greedy_strategy
-from deepcsrl.product import build_product
+from deepcsrl.exact.mdp import BACKENDS
+from deepcsrl.experiment import evaluated_states
+from deepcsrl.run.config import build_run
 
 EXPERIMENTS = {5: "adversary", 10: "adversary10", 20: "adversary20"}
 
 
-def strategies(setup, product, count: int):
-    """``(name, strategy)``: greedy of untrained networks, then random controller strategies."""
-    env = BatchedProductEnv(product, 1, 1)
-    features = product_features(env, one_hot_game_features(setup.game.num_states))
+def deep_run(size: int, seed: int):
+    """The train command's deep run for the experiment (no exact solve, nothing written)."""
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
+        cfg = compose("config", overrides=[f"+exp={EXPERIMENTS[size]}", "agent=deep",
+                                           "train.optimum=skip", f"seed={seed}"])
+    with tempfile.TemporaryDirectory() as run_dir:
+        return build_run(cfg, Path(run_dir))
+
+
+def strategies(size: int, count: int, trained: list[int]) -> Iterator[tuple[str, np.ndarray]]:
+    """``(name, strategy)``: greedy of untrained networks and random controller strategies
+    alternately, then greedy of briefly trained learners."""
     rng = np.random.default_rng(0)
     for seed in range(count):
-        torch.manual_seed(seed)
-        network = QNetwork(features, env.num_actions)
-        yield f"untrained network {seed}", greedy_strategy(
-            lambda s, net=network: net(s).detach().double(), env)
-        scores = rng.random(product.action_mask.shape) * product.action_mask
+        run = deep_run(size, seed)
+        yield f"untrained network {seed}", run.learner.strategy(run.env)
+        scores = rng.random(run.product.action_mask.shape) * run.product.action_mask
         yield f"random {seed}", scores.argmax(axis=1)
+    for steps in trained:
+        run = deep_run(size, 0)  # stopped early on its full schedule, as a run's evaluation
+
+        def done(learner=run.learner, steps=steps) -> bool:
+            return learner.env_steps >= steps
+
+        run.learner.learn(run.env, stop=done)
+        yield f"trained {steps:.0e} steps", run.learner.strategy(run.env)
 
 
-def bench(size: int, count: int) -> None:
-    setup = build_setup(compose([f"+exp={EXPERIMENTS[size]}"]))
-    product = build_product(setup.game, setup.automaton, setup.discounts)
-    sources = evaluated_states(setup.grid, product)
-    print(f"N = {size}: {product.num_states:,} product states, {len(sources)} evaluated")
-    total_full = total_restricted = 0.0
-    for name, strategy in strategies(setup, product, count):
-        started = time.perf_counter()
-        full = certified_probability(product, strategy)
-        middle = time.perf_counter()
-        restricted = certified_probability(product, strategy, sources)
-        done = time.perf_counter()
-        total_full += middle - started
-        total_restricted += done - middle
-        difference = float(np.abs(full[sources] - restricted[sources]).max())
-        print(f"  {name:<20} whole {middle - started:7.2f} s, restricted {done - middle:7.2f} s "
-              f"({(middle - started) / max(done - middle, 1e-9):5.1f}x) on "
-              f"{int((~np.isnan(restricted)).sum()):,} states; start "
-              f"{restricted[product.start]:.4f}, max difference {difference:.1e}")
-    print(f"  total: whole {total_full:.1f} s, restricted {total_restricted:.1f} s "
-          f"({total_full / max(total_restricted, 1e-9):.1f}x)")
+def timed_certification(product, strategy, sources, backend):
+    """``(values or None, seconds, error message or None)``."""
+    started = time.perf_counter()
+    try:
+        values, error = certified_probability(product, strategy, sources, backend), None
+    except DeepCSRLError as failure:
+        values, error = None, f"{type(failure).__name__}: {failure}"
+    return values, time.perf_counter() - started, error
+
+
+def bench(size: int, count: int, trained: list[int], modes: list[str],
+          backend: str) -> tuple[int, int]:
+    """Print one line per strategy; returns (strategies, strategies all of whose
+    certifications returned)."""
+    run = deep_run(size, 0)
+    product = run.product
+    sources = evaluated_states(run.setup.grid, product)
+    print(f"N = {size}: {product.num_states:,} product states, {len(sources)} evaluated, "
+          f"backend {backend}", flush=True)
+    seconds = dict.fromkeys(modes, 0.0)
+    total = returned = 0
+    for name, strategy in strategies(size, count, trained):
+        results = {}
+        for mode in modes:
+            results[mode] = timed_certification(
+                product, strategy, sources if mode == "restricted" else None, backend)
+            seconds[mode] += results[mode][1]
+        errors = [f"{mode} FAILED ({s:.1f} s): {error}"
+                  for mode, (_, s, error) in results.items() if error]
+        total += 1
+        returned += not errors
+        parts = [f"{mode} {s:7.2f} s" for mode, (_, s, _) in results.items()]
+        values = [v for v, _, _ in results.values() if v is not None]
+        if values:
+            parts.append(f"start {values[0][product.start]:.4f}")
+        if "restricted" in results and results["restricted"][0] is not None:
+            parts.append(f"{int((~np.isnan(results['restricted'][0])).sum()):,} states solved")
+        if len(values) == 2:
+            difference = float(np.abs(values[0][sources] - values[1][sources]).max())
+            parts.append(f"{results['whole'][1] / max(results['restricted'][1], 1e-9):.1f}x, "
+                         f"max difference {difference:.1e}")
+        print(f"  {name:<22} " + ", ".join(parts + errors), flush=True)
+    print("  total: " + ", ".join(f"{mode} {s:.1f} s" for mode, s in seconds.items())
+          + f"; every certification returned for {returned} of {total} strategies", flush=True)
+    return total, returned
 
 
 def main() -> None:
@@ -72,10 +122,16 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[5, 10],
                         choices=sorted(EXPERIMENTS))
     parser.add_argument("--strategies", type=int, default=3, help="of each kind")
+    parser.add_argument("--trained", type=float, nargs="*", default=[],
+                        help="env steps of deep learners whose greedy strategy is certified too")
+    parser.add_argument("--certify", nargs="+", default=["whole", "restricted"],
+                        choices=["whole", "restricted"])
+    parser.add_argument("--backend", default="auto", choices=BACKENDS,
+                        help="how maximal reachability is solved (exact.backend)")
     args = parser.parse_args()
     torch.set_num_threads(1)
     for size in args.sizes:
-        bench(size, args.strategies)
+        bench(size, args.strategies, [int(t) for t in args.trained], args.certify, args.backend)
 
 
 if __name__ == "__main__":

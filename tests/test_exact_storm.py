@@ -17,13 +17,16 @@ pytest.importorskip("stormpy", reason="the Storm cross-check needs the [verify] 
 
 
 def compare(product, strategy, formula, tmp_path) -> np.ndarray:
-    """Our certified probabilities where Storm has a value; asserts they agree to 1e-6."""
-    ours = certified_probability(product, strategy)
+    """Our certified probabilities where Storm has a value; asserts they agree to 1e-6, with
+    either backend of our maximal reachability (Storm's LTL model checking builds its own
+    automaton and product, so it checks our end components and product either way)."""
     storm = storm_pmin(product, strategy, formula, tmp_path)
     checked = ~np.isnan(storm)
     assert checked.any()
-    worst = np.abs(ours[checked] - storm[checked]).max()
-    assert worst <= 1e-6, f"{formula}: max difference {worst} from Storm"
+    for backend in ("native", "storm"):
+        ours = certified_probability(product, strategy, backend=backend)
+        worst = np.abs(ours[checked] - storm[checked]).max()
+        assert worst <= 1e-6, f"{formula}, backend {backend}: max difference {worst} from Storm"
     return ours[checked]
 
 

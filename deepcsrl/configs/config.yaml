@@ -37,6 +37,13 @@ solve:
   # tolerance), and reused by solve and train; null: always solve. Safe to delete.
   cache_dir: ${oc.env:DEEPCSRL_CACHE_DIR,'~/.cache/deepcsrl'}
 
+exact:
+  # How certification and the optimum's bounds solve maximal reachability in MDPs: storm
+  # (stormpy's sound value iteration: seconds at N = 20, with guaranteed bounds), native (policy
+  # iteration with sparse linear solves: minutes at N = 20), auto (storm when stormpy is
+  # installed; native otherwise, and where Storm's bounds do not meet). They agree to ~1e-12.
+  backend: auto
+
 train:
   eval_every: ${agent.eval_every}  # env steps between certifications of the greedy strategy
                               # (each agent's own default: tabular 5e7, deep 4e6)

@@ -36,7 +36,13 @@ import numpy as np
 
 from deepcsrl.errors import DeepCSRLError
 from deepcsrl.exact.discounted import DiscountedSolution, solve_discounted
-from deepcsrl.exact.mdp import MDP, end_components, max_reachability, reachable_from, restrict
+from deepcsrl.exact.mdp import (
+    MDP,
+    end_components,
+    max_reachability_values,
+    reachable_from,
+    restrict,
+)
 from deepcsrl.games.game import CONTROLLER, ENVIRONMENT, StochasticGame
 from deepcsrl.logic.automaton import RabinAutomaton
 from deepcsrl.product import DEFAULT_MAX_STATES, Discounts, ProductGame, build_product
@@ -173,7 +179,7 @@ def _mixed_controller_mdp(product: ProductGame, distribution: np.ndarray) -> MDP
 
 
 def certified_probability(product: ProductGame, strategy: np.ndarray,
-                          sources: np.ndarray | None = None) -> np.ndarray:
+                          sources: np.ndarray | None = None, backend: str = "auto") -> np.ndarray:
     """Worst-case probability of satisfying the formula under a controller strategy.
 
     Args:
@@ -185,6 +191,8 @@ def certified_probability(product: ProductGame, strategy: np.ndarray,
             from it, so only that sub-game is solved (exact, not an approximation), which is
             what makes certification cheap when the strategy keeps to a small part of a large
             product.
+        backend: how the environment's maximal reachability is solved
+            (:data:`deepcsrl.exact.mdp.BACKENDS`).
 
     Returns:
         ``float64 [P]``: from each product state, the minimum over all environment strategies
@@ -212,13 +220,14 @@ def certified_probability(product: ProductGame, strategy: np.ndarray,
         mdp, fin, inf = restrict(mdp, keep), fin[keep], inf[keep]
     # the environment maximizes the Streett complement ∀i: Inf(C_i) | Fin(B_i)
     target = streett_winning_components(mdp, fin, inf)
-    environment_wins, _ = max_reachability(mdp, target)
+    environment_wins = max_reachability_values(mdp, target, backend)
     certified = np.full(product.num_states, np.nan)
     certified[keep] = np.clip(1.0 - environment_wins, 0.0, 1.0)
     return certified
 
 
-def best_response_probability(product: ProductGame, strategy: np.ndarray) -> np.ndarray:
+def best_response_probability(product: ProductGame, strategy: np.ndarray,
+                              backend: str = "auto") -> np.ndarray:
     """Best probability of satisfying the formula against a fixed environment strategy.
 
     The controller plays any strategy but never switches copies, so in copy ``c`` it faces the
@@ -231,14 +240,15 @@ def best_response_probability(product: ProductGame, strategy: np.ndarray) -> np.
     mask = fix_strategy(product, strategy, ENVIRONMENT, no_switches)
     mdp = MDP(product.successors, product.probabilities, mask)
     target = rabin_winning_components(mdp, product.fin, product.inf)
-    values, _ = max_reachability(mdp, target)
+    values = max_reachability_values(mdp, target, backend)
     return np.where(product.is_dummy, np.nan, values)
 
 
-def upper_bound_from_environment(product: ProductGame, strategy: np.ndarray) -> np.ndarray:
+def upper_bound_from_environment(product: ProductGame, strategy: np.ndarray,
+                                 backend: str = "auto") -> np.ndarray:
     """Upper bound on the optimum at every real product state ``(s, q, i)``: the smallest best
     response over the copies' environment strategies at ``(s, q)``. ``nan`` at dummies."""
-    response = best_response_probability(product, strategy)
+    response = best_response_probability(product, strategy, backend)
     upper = np.full(product.num_states, np.inf)
     real = ~product.is_dummy
     s, q = product.game_state, product.dra_state
@@ -305,6 +315,7 @@ def optimum_bounds(
     max_states: int = DEFAULT_MAX_STATES,
     tolerance: float = EXACT_TOLERANCE,
     on_attempt: Callable[[BoundsAttempt], None] | None = None,
+    backend: str = "auto",
 ) -> OptimumBounds:
     """Bounds on the optimum, tightening the discounts until they meet at every state.
 
@@ -312,6 +323,8 @@ def optimum_bounds(
     answers its environment strategy with the controller's best response (upper bound). Bounds
     from all attempts are combined state by state. Stops at the first attempt whose own bounds
     meet everywhere to ``tolerance``. ``on_attempt`` is called after each attempt (progress).
+    ``backend`` solves the maximal reachability of both bounds
+    (:data:`deepcsrl.exact.mdp.BACKENDS`).
     """
     schedule = [d if isinstance(d, Discounts) else Discounts(*d) for d in discount_schedule]
     result: OptimumBounds | None = None
@@ -322,8 +335,8 @@ def optimum_bounds(
         solution = solve_discounted(product, initial_strategy=None if result is None
                                     else result.attempts[-1].solution.strategy)
         lower = np.where(product.is_dummy, np.nan,
-                         certified_probability(product, solution.strategy))
-        upper = upper_bound_from_environment(product, solution.strategy)
+                         certified_probability(product, solution.strategy, backend=backend))
+        upper = upper_bound_from_environment(product, solution.strategy, backend)
         attempt = BoundsAttempt(discounts, solution, lower, upper, time.perf_counter() - started)
         if on_attempt is not None:
             on_attempt(attempt)

@@ -15,8 +15,8 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from deepcsrl.errors import SolverError
-from deepcsrl.exact import linear
+from deepcsrl.errors import DeepCSRLError, SolverError
+from deepcsrl.exact import linear, storm
 from deepcsrl.graphs import reachable
 
 log = logging.getLogger(__name__)
@@ -24,6 +24,23 @@ log = logging.getLogger(__name__)
 COARSE_TOLERANCE = 1e-9
 """Smallest gain a policy-iteration switch needs after a strict iteration failed (see
 :func:`max_reachability`)."""
+
+
+BACKENDS = ("auto", "storm", "native")
+"""How :func:`max_reachability_values` solves: ``storm`` (Storm's sound value iteration,
+:mod:`deepcsrl.exact.storm`), ``native`` (:func:`max_reachability`, policy iteration with sparse
+linear solves), ``auto`` (Storm when stormpy is installed, native otherwise and where Storm's
+bounds do not meet)."""
+
+
+def check_backend(backend: str) -> str:
+    """``backend`` if it is one of :data:`BACKENDS` and can run here, else a clear error."""
+    if backend not in BACKENDS:
+        raise DeepCSRLError(f"exact.backend={backend!r} is not one of {', '.join(BACKENDS)}")
+    if backend == "storm" and not storm.available():
+        raise DeepCSRLError("exact.backend=storm needs Storm's Python bindings: "
+                            "pip install stormpy (or use exact.backend=auto or native)")
+    return backend
 
 
 @dataclass(frozen=True)
@@ -153,6 +170,24 @@ def evaluate_reachability(mdp: MDP, strategy: np.ndarray, target: np.ndarray,
     rhs = (prob * target[succ]).sum(axis=1)
     values[maybe] = linear.solve_chain(matrix, rhs, None if guess is None else guess[maybe])
     return values
+
+
+def max_reachability_values(mdp: MDP, target: np.ndarray, backend: str = "auto") -> np.ndarray:
+    """Maximal probability of reaching ``target`` (``bool [n]``) from every state, ``float64
+    [n]``, by the ``backend`` (see :data:`BACKENDS`; the two agree to ~1e-12, tested).
+
+    Raises:
+        SolverError: the backend could not compute it (``auto`` tries native after Storm).
+    """
+    check_backend(backend)
+    if backend == "storm" or (backend == "auto" and storm.available()):
+        try:
+            return storm.max_reachability(mdp, target)
+        except SolverError as failure:
+            if backend == "storm":
+                raise
+            log.warning("%s; solving by native policy iteration instead", failure)
+    return max_reachability(mdp, target)[0]
 
 
 def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,

@@ -118,8 +118,8 @@ class Evaluator:
         diagnosis = (None if self.exact_q is None
                      else diagnose_strategy(product, snapshot.greedy, self.exact_q))
         try:
-            certified, error = certified_probability(product, snapshot.strategy,
-                                                     self.sources), None
+            certified, error = certified_probability(product, snapshot.strategy, self.sources,
+                                                     self.setup.exact_backend), None
         except SolverError as failure:
             log.error("could not certify the strategy at %s env steps: %s",
                       f"{snapshot.env_steps:,}", failure)
@@ -137,8 +137,8 @@ class Evaluator:
     def _mixed(self, tau: str, strategy: np.ndarray) -> float:
         """Certified probability at the start of the mixed strategy at ``tau`` (nan on failure)."""
         try:
-            return float(certified_probability(self.product, strategy,
-                                               [self.product.start])[self.product.start])
+            return float(certified_probability(self.product, strategy, [self.product.start],
+                                               self.setup.exact_backend)[self.product.start])
         except SolverError as error:
             log.error("could not certify the mixed strategy (tolerance %s): %s", tau, error)
             return float("nan")

@@ -1,0 +1,112 @@
+"""Maximal reachability in an MDP by Storm's sparse engine (optional: ``pip install stormpy``).
+
+Storm's sound value iteration (Quatmann & Katoen, CAV 2018) iterates a lower and an upper bound
+on the maximal reachability probability of every state after its own graph precomputation (the
+states that reach the target with probability 0 or 1 under the best strategy are found exactly,
+without numbers). It stops when the bounds are within ``PRECISION`` of each other and returns
+both, so the answer carries its own certificate: we accept it only when the bounds are that close
+at every state. This is a matter of speed, not of trust: at N = 20 (a 500k-state MDP) it takes
+seconds where the native policy iteration (:func:`deepcsrl.exact.mdp.max_reachability`, sparse
+linear solves) takes minutes, and it needs no linear solve that could fail to converge.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import logging
+
+import numpy as np
+
+from deepcsrl.errors import SolverError
+
+log = logging.getLogger(__name__)
+
+PRECISION = 1e-12
+"""Absolute distance of Storm's lower and upper bound at which its iteration stops."""
+
+ACCEPTED_WIDTH = 1e-10
+"""Largest distance of the bounds at any state for which the answer is accepted (a little above
+``2 * PRECISION``: the bounds are floating-point sums)."""
+
+MAX_ITERATIONS = 200_000
+"""Iterations after which Storm gives up (then the bounds are wide and we raise): value
+iteration converges slowly on loops that leave the undecided states only with tiny
+probability, where the native solver's exact linear solves are the better tool."""
+
+
+def available() -> bool:
+    """Whether stormpy can be imported (without importing it)."""
+    return importlib.util.find_spec("stormpy") is not None
+
+
+def _rows(mdp) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+    """The MDP as Storm's row-grouped sparse matrix: one row per available (state, action), rows
+    of a state consecutive, columns ascending within a row, duplicates merged.
+
+    Returns ``(row [E], column [E], value [E], group_start [n], rows)``: the E non-zero entries,
+    the first row of each state, and the number of rows."""
+    n = mdp.num_states
+    mask = mdp.mask.copy()
+    stuck = ~mask.any(axis=1)  # no action: Storm needs one, a self-loop changes nothing
+    mask[stuck, 0] = True
+    states, actions = np.nonzero(mask)  # row-major: state by state, actions ascending
+    successors = mdp.successors[states, actions]  # [R, K]
+    probabilities = np.where(mask[states, actions][:, None] & ~stuck[states][:, None],
+                             mdp.probabilities[states, actions], 0.0)
+    self_loop = stuck[states]
+    successors[self_loop, 0], probabilities[self_loop, 0] = states[self_loop], 1.0
+    order = np.argsort(successors, axis=1, kind="stable")
+    successors = np.take_along_axis(successors, order, axis=1)
+    probabilities = np.take_along_axis(probabilities, order, axis=1)
+    # merge equal successors of a row into the first of them
+    same = np.zeros_like(successors, dtype=bool)
+    same[:, 1:] = successors[:, 1:] == successors[:, :-1]
+    for k in range(successors.shape[1] - 1, 0, -1):  # K is small (a game's branching)
+        probabilities[:, k - 1] += np.where(same[:, k], probabilities[:, k], 0.0)
+        probabilities[:, k] = np.where(same[:, k], 0.0, probabilities[:, k])
+    used = probabilities > 0
+    rows = np.broadcast_to(np.arange(len(states))[:, None], successors.shape)
+    group_start = np.searchsorted(states, np.arange(n))
+    return rows[used], successors[used], probabilities[used], group_start, len(states)
+
+
+def max_reachability(mdp, target: np.ndarray) -> np.ndarray:
+    """Maximal probability of reaching ``target`` (``bool [n]``) from every state of ``mdp``
+    (a :class:`deepcsrl.exact.mdp.MDP`), ``float64 [n]``: the midpoint of Storm's bounds, which
+    are within :data:`ACCEPTED_WIDTH` of each other.
+
+    Raises:
+        SolverError: Storm's bounds did not meet within :data:`MAX_ITERATIONS` iterations.
+    """
+    import stormpy
+    from stormpy import environments
+    from stormpy.datastructures import BitVector
+    from stormpy.developer.storage import _storage as storage
+
+    n = mdp.num_states
+    row, column, value, group_start, rows = _rows(mdp)
+    builder = storage._SparseMatrixBuilder_Double(rows, n, len(value), True, True, n)
+    builder.add_next_values(row.tolist(), column.tolist(), value.tolist(), group_start.tolist())
+    labeling = storage.StateLabeling(n)
+    labeling.add_label("target")
+    labeling.set_states("target", BitVector(n, np.flatnonzero(target).tolist()))
+    model = storage._SparseMdp_Double(storage._SparseModelComponents_Double(
+        transition_matrix=builder.build(), state_labeling=labeling))
+    environment = stormpy.Environment()
+    environment.solver().force_soundness = True
+    settings = environment.solver().min_max()
+    settings.method = environments.MinMaxMethod.SOUND_VALUE_ITERATION
+    settings.precision = stormpy.Rational(PRECISION)
+    settings.relative_termination_criterion = False
+    settings.maximal_number_of_iterations = MAX_ITERATIONS
+    formula = stormpy.parse_properties('Pmax=? [F "target"]')[0]
+    result = stormpy.model_checking(model, formula, environment=environment)
+    values = np.asarray(result.get_value_vector(), dtype=np.float64)
+    if not (result.has_lower_bounds() and result.has_upper_bounds()):
+        raise SolverError("Storm returned no bounds with its values (not a sound method?)")
+    widest = float((np.asarray(result.get_upper_bound_vector())
+                    - np.asarray(result.get_lower_bound_vector())).max(initial=0.0))
+    if not widest <= ACCEPTED_WIDTH:
+        raise SolverError(f"Storm's sound value iteration on {n} states stopped with bounds "
+                          f"{widest:.1e} apart (limit {MAX_ITERATIONS} iterations)")
+    return np.clip(values, 0.0, 1.0)
