@@ -39,7 +39,7 @@ solve:
 
 exact:
   # How certification and the optimum's bounds solve maximal reachability in MDPs: storm
-  # (stormpy's sound value iteration: seconds at N = 20, with guaranteed bounds), native (policy
+  # (stormpy's optimistic value iteration: seconds at N = 20, with guaranteed bounds), native (policy
   # iteration with sparse linear solves: minutes at N = 20), auto (storm when stormpy is
   # installed; native otherwise, and where Storm's bounds do not meet). They agree to ~1e-12.
   backend: auto

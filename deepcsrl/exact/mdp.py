@@ -27,7 +27,7 @@ COARSE_TOLERANCE = 1e-9
 
 
 BACKENDS = ("auto", "storm", "native")
-"""How :func:`max_reachability_values` solves: ``storm`` (Storm's sound value iteration,
+"""How :func:`max_reachability_values` solves: ``storm`` (Storm's optimistic value iteration,
 :mod:`deepcsrl.exact.storm`), ``native`` (:func:`max_reachability`, policy iteration with sparse
 linear solves), ``auto`` (Storm when stormpy is installed, native otherwise and where Storm's
 bounds do not meet)."""

@@ -1,13 +1,16 @@
 """Maximal reachability in an MDP by Storm's sparse engine (optional: ``pip install stormpy``).
 
-Storm's sound value iteration (Quatmann & Katoen, CAV 2018) iterates a lower and an upper bound
-on the maximal reachability probability of every state after its own graph precomputation (the
-states that reach the target with probability 0 or 1 under the best strategy are found exactly,
-without numbers). It stops when the bounds are within ``PRECISION`` of each other and returns
-both, so the answer carries its own certificate: we accept it only when the bounds are that close
-at every state. This is a matter of speed, not of trust: at N = 20 (a 500k-state MDP) it takes
-seconds where the native policy iteration (:func:`deepcsrl.exact.mdp.max_reachability`, sparse
-linear solves) takes minutes, and it needs no linear solve that could fail to converge.
+Storm's optimistic value iteration (Hartmanns & Kaminski, CAV 2020) runs after its own graph
+precomputation (the states that reach the target with probability 0 or 1 under the best strategy
+are found exactly, without numbers): value iteration from below until it stalls, then a guessed
+upper bound that is verified by one more sweep, so it returns a lower and an upper bound at every
+state. We accept the answer only when they are within :data:`ACCEPTED_WIDTH` everywhere: it
+carries its own certificate. This is a matter of speed, not of trust: at N = 20 (500k-state
+MDPs) it takes seconds where the native policy iteration
+(:func:`deepcsrl.exact.mdp.max_reachability`, sparse linear solves) takes minutes, and it needs no
+linear solve that could fail to converge. (Storm's sound value iteration, Quatmann & Katoen, CAV
+2018, took 146 s on the upper bound's MDP at N = 10 where this takes 0.07 s and native policy
+iteration 0.6 s; interval iteration 5.4 s.)
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from deepcsrl.errors import SolverError
 log = logging.getLogger(__name__)
 
 PRECISION = 1e-12
-"""Absolute distance of Storm's lower and upper bound at which its iteration stops."""
+"""Absolute precision Storm's iteration aims at (its bounds end within ``2 * PRECISION``)."""
 
 ACCEPTED_WIDTH = 1e-10
 """Largest distance of the bounds at any state for which the answer is accepted (a little above
@@ -95,7 +98,7 @@ def max_reachability(mdp, target: np.ndarray) -> np.ndarray:
     environment = stormpy.Environment()
     environment.solver().force_soundness = True
     settings = environment.solver().min_max()
-    settings.method = environments.MinMaxMethod.SOUND_VALUE_ITERATION
+    settings.method = environments.MinMaxMethod.OPTIMISTIC_VALUE_ITERATION
     settings.precision = stormpy.Rational(PRECISION)
     settings.relative_termination_criterion = False
     settings.maximal_number_of_iterations = MAX_ITERATIONS
@@ -107,6 +110,6 @@ def max_reachability(mdp, target: np.ndarray) -> np.ndarray:
     widest = float((np.asarray(result.get_upper_bound_vector())
                     - np.asarray(result.get_lower_bound_vector())).max(initial=0.0))
     if not widest <= ACCEPTED_WIDTH:
-        raise SolverError(f"Storm's sound value iteration on {n} states stopped with bounds "
+        raise SolverError(f"Storm's optimistic value iteration on {n} states stopped with bounds "
                           f"{widest:.1e} apart (limit {MAX_ITERATIONS} iterations)")
     return np.clip(values, 0.0, 1.0)
