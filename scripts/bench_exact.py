@@ -2,11 +2,13 @@
 
     python scripts/bench_exact.py                 # robust, adversary, adversary family N = 10, 20
     python scripts/bench_exact.py --sizes 10 25   # other family sizes (25: above a million states)
+    python scripts/bench_exact.py --backend native   # maximal reachability without Storm
 
 Prints, per case: game/product sizes, seconds to build the product, to solve the discounted game
 and certify the bounds (all discount attempts), the optimum at the start, the largest bound gap,
 the peak resident memory so far, and the time as a ratio to the robust case run first in this
-process. Not a test: the figures depend on the machine.
+process. ``--backend`` is ``exact.backend`` (default auto: Storm when stormpy is installed). Not a
+test: the figures depend on the machine.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import resource
 import time
 
 from deepcsrl.exact import optimum_bounds
+from deepcsrl.exact.mdp import BACKENDS
 from deepcsrl.games import adversary_family_map, adversary_game, load_map, robust_game
 from deepcsrl.logic import translate
 from deepcsrl.product import build_product
@@ -39,6 +42,8 @@ def cases(sizes):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="*", default=[10, 20])
+    parser.add_argument("--backend", default="auto", choices=BACKENDS,
+                        help="how maximal reachability is solved (exact.backend)")
     args = parser.parse_args()
     baseline = None
     print(f"{'case':<16} {'game':>8} {'product':>9} {'build s':>8} {'solve s':>8} "
@@ -50,7 +55,7 @@ def main() -> None:
         product = build_product(grid.game, automaton)
         built = time.perf_counter() - started
         started = time.perf_counter()
-        bounds = optimum_bounds(grid.game, automaton)
+        bounds = optimum_bounds(grid.game, automaton, backend=args.backend)
         solved = time.perf_counter() - started
         total = built + solved
         baseline = baseline or total
