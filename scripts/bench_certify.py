@@ -67,7 +67,7 @@ def strategies(size: int, count: int, trained: list[int]) -> Iterator[tuple[str,
             return learner.env_steps >= steps
 
         run.learner.learn(run.env, stop=done)
-        yield f"trained {steps:.0e} steps", run.learner.strategy(run.env)
+        yield f"trained {steps:,} steps", run.learner.strategy(run.env)
 
 
 def timed_certification(product, strategy, sources, backend):

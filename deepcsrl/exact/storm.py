@@ -31,10 +31,12 @@ ACCEPTED_WIDTH = 1e-10
 """Largest distance of the bounds at any state for which the answer is accepted (a little above
 ``2 * PRECISION``: the bounds are floating-point sums)."""
 
-MAX_ITERATIONS = 200_000
-"""Iterations after which Storm gives up (then the bounds are wide and we raise): value
-iteration converges slowly on loops that leave the undecided states only with tiny
-probability, where the native solver's exact linear solves are the better tool."""
+MAX_ITERATIONS = 10_000
+"""Iterations after which Storm gives up (its answer then has no certified bounds and we raise).
+Value iteration converges slowly on some MDPs — at N = 20 the upper bound's (the controller's
+best response to a fixed environment) ran past 15 minutes, while the certifications' MDPs need
+fewer than 1,000 iterations (~3 s) — so a failure costs at most ~30 s there (~3 ms an iteration
+at 500k states) before the native solver takes over (``exact.backend=auto``)."""
 
 
 def available() -> bool:
@@ -105,8 +107,9 @@ def max_reachability(mdp, target: np.ndarray) -> np.ndarray:
     formula = stormpy.parse_properties('Pmax=? [F "target"]')[0]
     result = stormpy.model_checking(model, formula, environment=environment)
     values = np.asarray(result.get_value_vector(), dtype=np.float64)
-    if not (result.has_lower_bounds() and result.has_upper_bounds()):
-        raise SolverError("Storm returned no bounds with its values (not a sound method?)")
+    if not (result.has_lower_bounds() and result.has_upper_bounds()):  # it gave up
+        raise SolverError(f"Storm's optimistic value iteration on {n} states returned no "
+                          f"bounds (not converged within {MAX_ITERATIONS} iterations)")
     widest = float((np.asarray(result.get_upper_bound_vector())
                     - np.asarray(result.get_lower_bound_vector())).max(initial=0.0))
     if not widest <= ACCEPTED_WIDTH:
