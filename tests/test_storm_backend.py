@@ -18,7 +18,8 @@ from deepcsrl.experiment import ConfigError, build_setup
 from deepcsrl.logic import translate
 from deepcsrl.product import build_product
 
-pytest.importorskip("stormpy", reason="the Storm backend needs stormpy (the [verify] extra)")
+if not storm_backend.available():
+    pytest.skip("the Storm backend needs stormpy 2 (the [storm] extra)", allow_module_level=True)
 
 
 def chain_mdp():
@@ -109,7 +110,7 @@ def test_unknown_or_unavailable_backends_are_refused(monkeypatch):
     with pytest.raises(ConfigError, match=r"exact\.backend='fast'"):
         build_setup(compose(["+exp=robust", "exact.backend=fast"]))
     monkeypatch.setattr(storm_backend, "available", lambda: False)
-    with pytest.raises(DeepCSRLError, match="pip install stormpy"):
+    with pytest.raises(DeepCSRLError, match=r"pip install 'stormpy>=2'"):
         max_reachability_values(mdp, target, "storm")
     # auto without stormpy solves natively
     np.testing.assert_allclose(max_reachability_values(mdp, target, "auto"),

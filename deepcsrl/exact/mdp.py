@@ -38,8 +38,9 @@ def check_backend(backend: str) -> str:
     if backend not in BACKENDS:
         raise DeepCSRLError(f"exact.backend={backend!r} is not one of {', '.join(BACKENDS)}")
     if backend == "storm" and not storm.available():
-        raise DeepCSRLError("exact.backend=storm needs Storm's Python bindings: "
-                            "pip install stormpy (or use exact.backend=auto or native)")
+        raise DeepCSRLError("exact.backend=storm needs Storm's Python bindings, stormpy 2.0 or "
+                            "later: pip install 'stormpy>=2' (or use exact.backend=auto or "
+                            "native)")
     return backend
 
 

@@ -15,8 +15,10 @@ iteration 0.6 s; interval iteration 5.4 s.)
 
 from __future__ import annotations
 
-import importlib.util
+import functools
+import importlib.metadata
 import logging
+import re
 
 import numpy as np
 
@@ -39,9 +41,20 @@ fewer than 1,000 iterations (~3 s) — so a failure costs at most ~30 s there (~
 at 500k states) before the native solver takes over (``exact.backend=auto``)."""
 
 
+MINIMUM_VERSION = (2, 0)
+"""stormpy's API for building sparse models from arrays and its environments changed in 2.0."""
+
+
+@functools.cache
 def available() -> bool:
-    """Whether stormpy can be imported (without importing it)."""
-    return importlib.util.find_spec("stormpy") is not None
+    """Whether stormpy ≥ :data:`MINIMUM_VERSION` is installed (read from its metadata, without
+    importing it)."""
+    try:
+        version = importlib.metadata.version("stormpy")
+    except importlib.metadata.PackageNotFoundError:
+        return False
+    numbers = tuple(int(part) for part in re.findall(r"\d+", version)[:2])
+    return numbers >= MINIMUM_VERSION
 
 
 def _rows(mdp) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
@@ -84,18 +97,17 @@ def max_reachability(mdp, target: np.ndarray) -> np.ndarray:
         SolverError: Storm's bounds did not meet within :data:`MAX_ITERATIONS` iterations.
     """
     import stormpy
-    from stormpy import environments
-    from stormpy.datastructures import BitVector
-    from stormpy.developer.storage import _storage as storage
+    from stormpy import environments, models
+    from stormpy.datastructures import BitVector, SparseMatrixBuilder
 
     n = mdp.num_states
     row, column, value, group_start, rows = _rows(mdp)
-    builder = storage._SparseMatrixBuilder_Double(rows, n, len(value), True, True, n)
+    builder = SparseMatrixBuilder[float](rows, n, len(value), True, True, n)
     builder.add_next_values(row.tolist(), column.tolist(), value.tolist(), group_start.tolist())
-    labeling = storage.StateLabeling(n)
+    labeling = models.StateLabeling(n)
     labeling.add_label("target")
     labeling.set_states("target", BitVector(n, np.flatnonzero(target).tolist()))
-    model = storage._SparseMdp_Double(storage._SparseModelComponents_Double(
+    model = models.SparseMdp[float](models.SparseModelComponents[float](
         transition_matrix=builder.build(), state_labeling=labeling))
     environment = stormpy.Environment()
     environment.solver().force_soundness = True
