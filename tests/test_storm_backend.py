@@ -94,7 +94,7 @@ def walk_mdp(m=30):
 def test_bounds_that_do_not_meet_raise_and_auto_falls_back_to_native(monkeypatch, caplog):
     mdp, target, exact = walk_mdp()
     np.testing.assert_allclose(max_reachability_values(mdp, target, "storm"), exact, atol=1e-10)
-    monkeypatch.setattr(storm_backend, "MAX_ITERATIONS", 10)
+    monkeypatch.setattr(storm_backend, "MAX_ITERATIONS", 10)  # Storm gives up
     with pytest.raises(SolverError, match="bounds|not converged"):
         max_reachability_values(mdp, target, "storm")
     with caplog.at_level(logging.WARNING, logger="deepcsrl.exact.mdp"):

@@ -38,10 +38,11 @@ solve:
   cache_dir: ${oc.env:DEEPCSRL_CACHE_DIR,'~/.cache/deepcsrl'}
 
 exact:
-  # How certification and the optimum's bounds solve maximal reachability in MDPs: storm
-  # (stormpy's optimistic value iteration: seconds at N = 20, with guaranteed bounds), native (policy
-  # iteration with sparse linear solves: minutes at N = 20), auto (storm when stormpy is
-  # installed; native otherwise, and where Storm's bounds do not meet). They agree to ~1e-12.
+  # How certifications solve maximal reachability in MDPs: storm (stormpy >= 2, optimistic value
+  # iteration, answers accepted only with Storm's own bounds within 1e-10: seconds at N = 20),
+  # native (policy iteration with sparse linear solves: minutes at N = 20), auto (storm when
+  # stormpy is installed; native otherwise and where Storm gives up). The optimum's upper bound
+  # is solved natively except with storm (value iteration is slow there). They agree to ~1e-12.
   backend: auto
 
 train:

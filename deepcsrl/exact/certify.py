@@ -323,9 +323,12 @@ def optimum_bounds(
     answers its environment strategy with the controller's best response (upper bound). Bounds
     from all attempts are combined state by state. Stops at the first attempt whose own bounds
     meet everywhere to ``tolerance``. ``on_attempt`` is called after each attempt (progress).
-    ``backend`` solves the maximal reachability of both bounds
-    (:data:`deepcsrl.exact.mdp.BACKENDS`).
+    ``backend`` solves the maximal reachability of the lower bound's certification
+    (:data:`deepcsrl.exact.mdp.BACKENDS`); the upper bound's is solved natively unless
+    ``backend="storm"``: Storm's value iteration converges slowly on the controller's
+    best-response MDPs (N = 20: over 15 minutes, where native policy iteration takes ~4).
     """
+    upper_backend = "storm" if backend == "storm" else "native"
     schedule = [d if isinstance(d, Discounts) else Discounts(*d) for d in discount_schedule]
     result: OptimumBounds | None = None
     for discounts in schedule:
@@ -336,7 +339,7 @@ def optimum_bounds(
                                     else result.attempts[-1].solution.strategy)
         lower = np.where(product.is_dummy, np.nan,
                          certified_probability(product, solution.strategy, backend=backend))
-        upper = upper_bound_from_environment(product, solution.strategy, backend)
+        upper = upper_bound_from_environment(product, solution.strategy, upper_backend)
         attempt = BoundsAttempt(discounts, solution, lower, upper, time.perf_counter() - started)
         if on_attempt is not None:
             on_attempt(attempt)

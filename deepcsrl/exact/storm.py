@@ -33,12 +33,13 @@ ACCEPTED_WIDTH = 1e-10
 """Largest distance of the bounds at any state for which the answer is accepted (a little above
 ``2 * PRECISION``: the bounds are floating-point sums)."""
 
-MAX_ITERATIONS = 10_000
-"""Iterations after which Storm gives up (its answer then has no certified bounds and we raise).
-Value iteration converges slowly on some MDPs — at N = 20 the upper bound's (the controller's
-best response to a fixed environment) ran past 15 minutes, while the certifications' MDPs need
-fewer than 1,000 iterations (~3 s) — so a failure costs at most ~30 s there (~3 ms an iteration
-at 500k states) before the native solver takes over (``exact.backend=auto``)."""
+MAX_ITERATIONS = 1_000_000
+"""Storm's iteration limit; when it is reached the answer has no certified bounds and we raise.
+(Storm counts iterations over the phases of optimistic value iteration: with a limit of 10^4 or
+10^5 a random strategy's certification at N = 20 gave up after 5–12 s, with 10^6 it converged
+in 6.8 s.) Value iteration is slow on some MDPs: the upper bound's at N = 20 (the controller's
+best response to a fixed environment) ran past 15 minutes, which is why
+:func:`deepcsrl.exact.certify.optimum_bounds` solves that one natively under ``auto``."""
 
 
 MINIMUM_VERSION = (2, 0)
