@@ -23,6 +23,7 @@ import re
 import numpy as np
 
 from deepcsrl.errors import SolverError
+from deepcsrl.timeouts import ChildFailed, call_with_timeout
 
 log = logging.getLogger(__name__)
 
@@ -33,13 +34,19 @@ ACCEPTED_WIDTH = 1e-10
 """Largest distance of the bounds at any state for which the answer is accepted (a little above
 ``2 * PRECISION``: the bounds are floating-point sums)."""
 
+SECONDS_PER_STATE = 1e-4
+MIN_SECONDS = 2.0
+"""Storm runs in a forked child that is killed after ``max(MIN_SECONDS, SECONDS_PER_STATE * n)``
+seconds (50 s at N = 20), and then we raise: value iteration converges slowly on some MDPs, and
+Storm's C++ cannot be interrupted from Python. Measured at N = 20 (500k states): Storm answers a
+certification in 18–30 s including the model's construction where it converges (native: 27–136
+s); where it does not, it ran for 5 minutes before its iteration limit (an untrained network's
+strategy; native 91 s), and over 15 minutes on the optimum's upper bound."""
+
 MAX_ITERATIONS = 1_000_000
-"""Storm's iteration limit; when it is reached the answer has no certified bounds and we raise.
-(Storm counts iterations over the phases of optimistic value iteration: with a limit of 10^4 or
-10^5 a random strategy's certification at N = 20 gave up after 5–12 s, with 10^6 it converged
-in 6.8 s.) Value iteration is slow on some MDPs: the upper bound's at N = 20 (the controller's
-best response to a fixed environment) ran past 15 minutes, which is why
-:func:`deepcsrl.exact.certify.optimum_bounds` solves that one natively under ``auto``."""
+"""Storm's own iteration limit (it counts over the phases of optimistic value iteration: with
+10^4 or 10^5 a random strategy's certification at N = 20 gave up after 5–12 s, with 10^6 it
+converged in 6.8 s); reaching it leaves the answer without bounds, and we raise."""
 
 
 MINIMUM_VERSION = (2, 0)
@@ -95,8 +102,30 @@ def max_reachability(mdp, target: np.ndarray) -> np.ndarray:
     are within :data:`ACCEPTED_WIDTH` of each other.
 
     Raises:
-        SolverError: Storm's bounds did not meet within :data:`MAX_ITERATIONS` iterations.
+        SolverError: Storm took longer than its time limit (see :data:`SECONDS_PER_STATE`),
+            failed, or stopped without bounds that meet.
     """
+    n = mdp.num_states
+    limit = max(MIN_SECONDS, SECONDS_PER_STATE * n)
+    try:
+        finished, answer = call_with_timeout(lambda: _bounds(mdp, target), limit)
+    except ChildFailed as failure:
+        raise SolverError(f"Storm on {n} states failed: {failure}") from None
+    if not finished:
+        raise SolverError(f"Storm's optimistic value iteration on {n} states took longer than "
+                          f"{limit:.0f} s")
+    if answer is None:  # it gave up
+        raise SolverError(f"Storm's optimistic value iteration on {n} states returned no "
+                          f"bounds (not converged within {MAX_ITERATIONS} iterations)")
+    values, widest = answer
+    if not widest <= ACCEPTED_WIDTH:
+        raise SolverError(f"Storm's optimistic value iteration on {n} states stopped with "
+                          f"bounds {widest:.1e} apart")
+    return np.clip(values, 0.0, 1.0)
+
+
+def _bounds(mdp, target: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """Storm's values and the largest distance between its bounds; None without bounds."""
     import stormpy
     from stormpy import environments, models
     from stormpy.datastructures import BitVector, SparseMatrixBuilder
@@ -119,13 +148,8 @@ def max_reachability(mdp, target: np.ndarray) -> np.ndarray:
     settings.maximal_number_of_iterations = MAX_ITERATIONS
     formula = stormpy.parse_properties('Pmax=? [F "target"]')[0]
     result = stormpy.model_checking(model, formula, environment=environment)
-    values = np.asarray(result.get_value_vector(), dtype=np.float64)
-    if not (result.has_lower_bounds() and result.has_upper_bounds()):  # it gave up
-        raise SolverError(f"Storm's optimistic value iteration on {n} states returned no "
-                          f"bounds (not converged within {MAX_ITERATIONS} iterations)")
-    widest = float((np.asarray(result.get_upper_bound_vector())
-                    - np.asarray(result.get_lower_bound_vector())).max(initial=0.0))
-    if not widest <= ACCEPTED_WIDTH:
-        raise SolverError(f"Storm's optimistic value iteration on {n} states stopped with bounds "
-                          f"{widest:.1e} apart (limit {MAX_ITERATIONS} iterations)")
-    return np.clip(values, 0.0, 1.0)
+    if not (result.has_lower_bounds() and result.has_upper_bounds()):
+        return None
+    width = (np.asarray(result.get_upper_bound_vector())
+             - np.asarray(result.get_lower_bound_vector()))
+    return np.asarray(result.get_value_vector(), dtype=np.float64), float(width.max(initial=0.0))

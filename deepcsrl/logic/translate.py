@@ -9,7 +9,6 @@ generalized Rabin). We convert both to Rabin pairs and keep the one with the sma
 from __future__ import annotations
 
 import logging
-import multiprocessing
 from dataclasses import dataclass
 
 import spot
@@ -20,6 +19,7 @@ from deepcsrl.logic.automaton import RabinAutomaton
 from deepcsrl.logic.formula import atomic_propositions, parse_formula
 from deepcsrl.logic.rabinize import rabinize
 from deepcsrl.logic.spot_tables import MAX_APS, tables_from_spot
+from deepcsrl.timeouts import ChildFailed, call_with_timeout
 
 log = logging.getLogger(__name__)
 
@@ -113,27 +113,13 @@ def _spot_translate_in_child(formula: spot.formula, output: str, max_states: int
                              timeout_s: float) -> spot.twa_graph | None:
     """:func:`_spot_translate` in a forked child that is killed after ``timeout_s`` (Spot's C++
     cannot be interrupted from Python); None when it ran out of time."""
-    context = multiprocessing.get_context("fork")
-    receive, send = context.Pipe(duplex=False)
-
-    def work() -> None:
-        send.send(_spot_translate(formula, output, max_states).to_str("hoa"))
-
-    child = context.Process(target=work, daemon=True)
-    child.start()
-    send.close()
-    if not receive.poll(timeout_s):
-        child.kill()
-        child.join()
-        return None
     try:
-        text = receive.recv()
-    except EOFError:  # the child died without an answer
-        raise AutomatonError(f"Spot's translation ({output}) failed in its child process"
-                             ) from None
-    finally:
-        child.join()
-    return spot.automaton(text + "\n")
+        finished, text = call_with_timeout(
+            lambda: _spot_translate(formula, output, max_states).to_str("hoa"), timeout_s)
+    except ChildFailed as failure:
+        raise AutomatonError(f"Spot's translation ({output}) failed in its child process: "
+                             f"{failure}") from None
+    return spot.automaton(text + "\n") if finished else None
 
 
 def _candidate(
