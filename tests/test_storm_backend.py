@@ -115,3 +115,12 @@ def test_unknown_or_unavailable_backends_are_refused(monkeypatch):
     # auto without stormpy solves natively
     np.testing.assert_allclose(max_reachability_values(mdp, target, "auto"),
                                [0.3, 1.0, 0.0, 0.0, 0.0], atol=1e-12)
+
+
+def test_storm_past_its_time_limit_gives_way_to_native(monkeypatch):
+    mdp, target, exact = walk_mdp()
+    monkeypatch.setattr(storm_backend, "MIN_SECONDS", 0.0)
+    monkeypatch.setattr(storm_backend, "SECONDS_PER_STATE", 0.0)  # no time at all
+    with pytest.raises(SolverError, match="took longer than 0 s"):
+        max_reachability_values(mdp, target, "storm")
+    np.testing.assert_allclose(max_reachability_values(mdp, target, "auto"), exact, atol=1e-12)
