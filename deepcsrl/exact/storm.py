@@ -6,26 +6,24 @@ are found exactly, without numbers): value iteration from below until it stalls,
 upper bound that is verified by one more sweep, so it returns a lower and an upper bound at every
 state. We accept the answer only when they are within :data:`ACCEPTED_WIDTH` everywhere: it
 carries its own certificate. This is a matter of speed, not of trust: at N = 20 (500k-state
-MDPs) it takes seconds where the native policy iteration
-(:func:`deepcsrl.exact.mdp.max_reachability`, sparse linear solves) takes minutes, and it needs no
-linear solve that could fail to converge. (Storm's sound value iteration, Quatmann & Katoen, CAV
-2018, took 146 s on the upper bound's MDP at N = 10 where this takes 0.07 s and native policy
-iteration 0.6 s; interval iteration 5.4 s.)
+MDPs) it certifies most strategies in 12–30 s where the native policy iteration
+(:func:`deepcsrl.exact.mdp.max_reachability`, sparse linear solves) takes 0.5–2 minutes; where it
+converges slowly it is stopped and the native solver answers (``exact.backend=auto``).
+(Storm's sound value iteration, Quatmann & Katoen, CAV 2018, took 146 s on the upper bound's
+MDP at N = 10 where this takes 0.07 s and native policy iteration 0.6 s; interval iteration
+5.4 s.)
 """
 
 from __future__ import annotations
 
 import functools
 import importlib.metadata
-import logging
 import re
 
 import numpy as np
 
 from deepcsrl.errors import SolverError
 from deepcsrl.timeouts import ChildFailed, call_with_timeout
-
-log = logging.getLogger(__name__)
 
 PRECISION = 1e-12
 """Absolute precision Storm's iteration aims at (its bounds end within ``2 * PRECISION``)."""
