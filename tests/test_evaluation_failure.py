@@ -21,12 +21,12 @@ def test_a_failed_certification_is_marked_and_the_run_goes_on(tmp_path, monkeypa
     certify = evaluation.certified_probability
     calls, refused = [], []
 
-    def flaky(product, strategy, sources=None):
+    def flaky(product, strategy, sources=None, backend="auto"):
         calls.append(np.ndim(strategy))
         if len([c for c in calls if c == 1]) == 2 and np.ndim(strategy) == 1:
             refused.append(strategy)
             raise SolverError("sparse solve of 7 unknowns did not converge (simulated)")
-        return certify(product, strategy, sources)
+        return certify(product, strategy, sources, backend)
 
     monkeypatch.setattr(evaluation, "certified_probability", flaky)
     with caplog.at_level(logging.ERROR):
