@@ -36,10 +36,10 @@ SECONDS_PER_STATE = 1e-4
 MIN_SECONDS = 2.0
 """Storm runs in a forked child that is killed after ``max(MIN_SECONDS, SECONDS_PER_STATE * n)``
 seconds (50 s at N = 20), and then we raise: value iteration converges slowly on some MDPs, and
-Storm's C++ cannot be interrupted from Python. Measured at N = 20 (500k states): Storm answers a
-certification in 18–30 s including the model's construction where it converges (native: 27–136
-s); where it does not, it ran for 5 minutes before its iteration limit (an untrained network's
-strategy; native 91 s), and over 15 minutes on the optimum's upper bound."""
+Storm's C++ cannot be interrupted from Python. Measured at N = 20 (500k states,
+``scripts/bench_certify.py``): the whole certification takes 12–58 s where Storm converges
+(native: 27–157 s); without the limit Storm ran for 5 minutes before its iteration limit on one
+untrained network's strategy (native 91 s), and over 15 minutes on the optimum's upper bound."""
 
 MAX_ITERATIONS = 1_000_000
 """Storm's own iteration limit (it counts over the phases of optimistic value iteration: with
