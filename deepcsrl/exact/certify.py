@@ -227,7 +227,7 @@ def certified_probability(product: ProductGame, strategy: np.ndarray,
 
 
 def best_response_probability(product: ProductGame, strategy: np.ndarray,
-                              backend: str = "auto") -> np.ndarray:
+                              backend: str = "native") -> np.ndarray:
     """Best probability of satisfying the formula against a fixed environment strategy.
 
     The controller plays any strategy but never switches copies, so in copy ``c`` it faces the
@@ -245,9 +245,12 @@ def best_response_probability(product: ProductGame, strategy: np.ndarray,
 
 
 def upper_bound_from_environment(product: ProductGame, strategy: np.ndarray,
-                                 backend: str = "auto") -> np.ndarray:
+                                 backend: str = "native") -> np.ndarray:
     """Upper bound on the optimum at every real product state ``(s, q, i)``: the smallest best
-    response over the copies' environment strategies at ``(s, q)``. ``nan`` at dummies."""
+    response over the copies' environment strategies at ``(s, q)``. ``nan`` at dummies.
+
+    Native by default, like :func:`best_response_probability`: Storm's value iteration converges
+    slowly on the controller's best-response MDPs (N = 20: over 15 minutes, native ~4)."""
     response = best_response_probability(product, strategy, backend)
     upper = np.full(product.num_states, np.inf)
     real = ~product.is_dummy
