@@ -29,8 +29,8 @@ COARSE_TOLERANCE = 1e-9
 BACKENDS = ("auto", "storm", "native")
 """How :func:`max_reachability_values` solves: ``storm`` (Storm's optimistic value iteration,
 :mod:`deepcsrl.exact.storm`), ``native`` (:func:`max_reachability`, policy iteration with sparse
-linear solves), ``auto`` (Storm when stormpy is installed, native otherwise and where Storm's
-bounds do not meet)."""
+linear solves), ``auto`` (Storm when stormpy is installed, native otherwise and where Storm gives
+up: its time or iteration limit, or bounds that do not meet)."""
 
 
 def check_backend(backend: str) -> str:

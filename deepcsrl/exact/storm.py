@@ -6,8 +6,8 @@ are found exactly, without numbers): value iteration from below until it stalls,
 upper bound that is verified by one more sweep, so it returns a lower and an upper bound at every
 state. We accept the answer only when they are within :data:`ACCEPTED_WIDTH` everywhere: it
 carries its own certificate. This is a matter of speed, not of trust: at N = 20 (500k-state
-MDPs) it certifies most strategies in 12–30 s where the native policy iteration
-(:func:`deepcsrl.exact.mdp.max_reachability`, sparse linear solves) takes 0.5–2 minutes; where it
+MDPs) it certifies most strategies in 12–58 s where the native policy iteration
+(:func:`deepcsrl.exact.mdp.max_reachability`, sparse linear solves) takes 0.5–2.5 minutes; where it
 converges slowly it is stopped and the native solver answers (``exact.backend=auto``).
 (Storm's sound value iteration, Quatmann & Katoen, CAV 2018, took 146 s on the upper bound's
 MDP at N = 10 where this takes 0.07 s and native policy iteration 0.6 s; interval iteration
@@ -75,8 +75,7 @@ def _rows(mdp) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
     mask[stuck, 0] = True
     states, actions = np.nonzero(mask)  # row-major: state by state, actions ascending
     successors = mdp.successors[states, actions]  # [R, K]
-    probabilities = np.where(mask[states, actions][:, None] & ~stuck[states][:, None],
-                             mdp.probabilities[states, actions], 0.0)
+    probabilities = np.where(stuck[states][:, None], 0.0, mdp.probabilities[states, actions])
     self_loop = stuck[states]
     successors[self_loop, 0], probabilities[self_loop, 0] = states[self_loop], 1.0
     order = np.argsort(successors, axis=1, kind="stable")
