@@ -135,6 +135,18 @@ def test_network_sums_one_embedding_per_feature():
     assert net(torch.tensor([0, 1, 2])).shape == (3, 2)
 
 
+def test_layer_norm_normalises_every_hidden_pre_activation():
+    features = torch.tensor([[0, 0], [1, 0], [0, 1]])
+    net = QNetwork(features, num_actions=2, hidden=4, layers=2, layer_norm=True)
+    norms = [m for m in net.head if isinstance(m, torch.nn.LayerNorm)]
+    assert len(norms) == 2  # one before each ReLU
+    pre_activation = net.head[0](net.embedding(net.index) + net.bias)  # [3, 4]
+    assert torch.allclose(pre_activation.mean(dim=1), torch.zeros(3), atol=1e-6)
+    assert torch.allclose(pre_activation.var(dim=1, unbiased=False), torch.ones(3), atol=1e-3)
+    assert not any(isinstance(m, torch.nn.LayerNorm)
+                   for m in QNetwork(features, num_actions=2, hidden=4).head)
+
+
 def test_product_encoding_gives_every_product_state_its_own_embedding():
     from deepcsrl.learn.networks import product_state_features
 

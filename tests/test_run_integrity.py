@@ -131,3 +131,14 @@ def test_a_deep_run_resumes_on_cuda(tmp_path):
     result = train(tmp_path, *cuda, "train.resume=true")
     assert result.returncode == 0, result.stderr[-2000:]
     assert json.loads((tmp_path / "train_result.json").read_text())["finished"]
+
+
+
+@pytest.mark.parametrize("override", ["agent.hidden=8", "agent.layers=2", "agent.layer_norm=true",
+                                      "agent.encoding=grid", "agent.average_horizon=10"])
+def test_every_shape_defining_agent_option_is_part_of_the_run_identity(override):
+    from deepcsrl.configs import compose
+    from deepcsrl.run.checkpoints import run_identity
+
+    key = override.split("=")[0]
+    assert run_identity(compose([override]))[key] != run_identity(compose([]))[key]

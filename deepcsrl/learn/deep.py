@@ -78,6 +78,8 @@ class DeepConfig:
     """Width of the MLP (64 × 1 layer learned faster per second than 128 × 2, README)."""
     layers: int = 1
     """ReLU layers after the summed feature embeddings."""
+    layer_norm: bool = False
+    """LayerNorm before every ReLU of the MLP (PQN, Gallici et al., ICLR 2025)."""
     buffer_size: int = 1_000_000
     """Replay capacity in transitions (kept on the training device)."""
     batch_size: int = 2048
@@ -175,8 +177,8 @@ class DeepLearner:
         torch.manual_seed(seed)  # network initialisation
         self.config = config
         features = torch.as_tensor(features, dtype=torch.int64, device=env.device)
-        self.network = QNetwork(features, env.num_actions, config.hidden,
-                                config.layers).to(env.device)
+        self.network = QNetwork(features, env.num_actions, config.hidden, config.layers,
+                                config.layer_norm).to(env.device)
         self.target = copying.deepcopy(self.network).requires_grad_(False)
         # the reported network: an average of the online weights (or the online network itself)
         self.averaged = (copying.deepcopy(self.network).requires_grad_(False)

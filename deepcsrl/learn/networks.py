@@ -50,15 +50,18 @@ def product_state_features(env: BatchedProductEnv) -> torch.Tensor:
 
 class QNetwork(nn.Module):
     """``state [B] → Q [B, A*]``: summed feature embeddings, then ``layers`` ReLU layers
-    (defaults: :class:`~deepcsrl.learn.deep.DeepConfig`'s ``hidden`` and ``layers``).
+    (defaults: :class:`~deepcsrl.learn.deep.DeepConfig`'s ``hidden``, ``layers`` and
+    ``layer_norm``).
 
     Args:
         features: ``int64 [P, F]`` categorical features of every product state (a buffer: it
             travels with the module to the device).
+        layer_norm: normalise every hidden pre-activation (``LayerNorm`` before each ReLU, as
+            PQN does: Gallici et al., ICLR 2025, who show it stabilises off-policy TD).
     """
 
     def __init__(self, features: torch.Tensor, num_actions: int, hidden: int = 64,
-                 layers: int = 1) -> None:
+                 layers: int = 1, layer_norm: bool = False) -> None:
         super().__init__()
         if layers < 1 or hidden < 1:
             raise ValueError(f"need layers >= 1 and hidden >= 1, got {layers}, {hidden}")
@@ -66,10 +69,13 @@ class QNetwork(nn.Module):
         offsets = torch.cumsum(sizes, 0) - sizes
         self.register_buffer("index", features + offsets[None, :])  # rows of one shared table
         self.embedding = nn.EmbeddingBag(int(sizes.sum()), hidden, mode="sum")
+        def activation() -> list[nn.Module]:
+            return [nn.LayerNorm(hidden), nn.ReLU()] if layer_norm else [nn.ReLU()]
+
         blocks: list[nn.Module] = []
         for _ in range(layers - 1):
-            blocks += [nn.ReLU(), nn.Linear(hidden, hidden)]
-        blocks += [nn.ReLU(), nn.Linear(hidden, num_actions)]
+            blocks += [*activation(), nn.Linear(hidden, hidden)]
+        blocks += [*activation(), nn.Linear(hidden, num_actions)]
         self.head = nn.Sequential(*blocks)
         self.bias = nn.Parameter(torch.zeros(hidden))
 

@@ -46,8 +46,8 @@ def write_checkpoint(path: Path, state: dict, extra: dict) -> None:
     write_atomic(path, lambda temporary: torch.save(state, temporary))
 
 
-RUN_IDENTITY_AGENT_KEYS = ("name", "num_envs", "hidden", "layers", "encoding", "buffer_size",
-                           "average_horizon")
+RUN_IDENTITY_AGENT_KEYS = ("name", "num_envs", "hidden", "layers", "layer_norm", "encoding",
+                           "buffer_size", "average_horizon")
 """Agent options that define a run's learner: a checkpoint cannot continue under others."""
 
 
