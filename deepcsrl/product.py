@@ -24,7 +24,7 @@ that episodes can start anywhere and per-cell tables can be read off. Actions ar
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -60,6 +60,34 @@ class Discounts:
 
     def as_tuple(self) -> tuple[float, float, float]:
         return (self.gamma_c, self.gamma_b, self.gamma)
+
+    def shortened(self, factor: float) -> Discounts:
+        """Every horizon ``1/(1−γ)`` divided by ``factor`` ≥ 1 (each ``1 − γ`` multiplied by
+        it), so the order ``γ_C < γ_B < γ`` holds; ``factor`` 1 gives these discounts exactly.
+
+        Raises:
+            ProductError: ``factor`` < 1, or one that would make ``γ_C`` ≤ 0.
+        """
+        if factor < 1:
+            raise ProductError(f"a horizon can only be shortened by a factor >= 1, got {factor}")
+        if factor == 1:
+            return self
+        if factor * (1.0 - self.gamma_c) >= 1.0:
+            raise ProductError(
+                f"shortening every horizon {factor:g}-fold would make gamma_c "
+                f"{1.0 - factor * (1.0 - self.gamma_c):g} <= 0 (gamma_c={self.gamma_c}); the "
+                f"factor must stay below {1.0 / (1.0 - self.gamma_c):g}")
+        return Discounts(*(1.0 - factor * (1.0 - g) for g in self.as_tuple()))
+
+
+def state_rewards(in_b: np.ndarray, in_c: np.ndarray,
+                  discounts: Discounts) -> tuple[np.ndarray, np.ndarray]:
+    """The paper's reward and discount of each product state, ``float64 [P]`` each: ``1 − γ_B``
+    and ``γ_B`` in B, 0 and ``γ_C`` in C, 0 and ``γ`` elsewhere (``in_b`` excludes C already)."""
+    reward = np.where(in_b, 1.0 - discounts.gamma_b, 0.0)
+    discount = np.where(in_b, discounts.gamma_b, np.where(in_c, discounts.gamma_c,
+                                                          discounts.gamma))
+    return reward, discount
 
 
 @dataclass(frozen=True, eq=False)
@@ -145,6 +173,13 @@ class ProductGame:
     def is_epsilon(self, actions) -> np.ndarray:
         """Whether the actions are ε_j switches (only controller states have them)."""
         return np.asarray(actions) >= self.num_game_actions
+
+    def with_discounts(self, discounts: Discounts) -> ProductGame:
+        """The same product under other discounts (same B and C states, new rewards)."""
+        reward, discount = state_rewards(self.in_b, self.in_c, discounts)
+        for value in (reward, discount):
+            value.setflags(write=False)
+        return replace(self, discounts=discounts, reward=reward, discount=discount)
 
     def reward_discount(self, states, actions) -> tuple[np.ndarray, np.ndarray]:
         """Reward and discount of taking ``actions`` in ``states`` (ε: 0 and 1). Vectorized."""
@@ -286,9 +321,7 @@ def build_product(
     own = np.minimum(c, k - 1)
     in_c = dummy | fin[np.arange(P), own]
     in_b = real & inf[np.arange(P), own] & ~in_c
-    reward = np.where(in_b, 1.0 - discounts.gamma_b, 0.0)
-    discount = np.where(in_b, discounts.gamma_b, np.where(in_c, discounts.gamma_c,
-                                                          discounts.gamma))
+    reward, discount = state_rewards(in_b, in_c, discounts)
     start = int(index[(game.start * Q + automaton.initial) * C])
     arrays = dict(game_state=s, dra_state=q, copy=c, owner=owner, action_mask=mask,
                   successors=successors, probabilities=probabilities, reward=reward,

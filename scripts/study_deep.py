@@ -3,6 +3,7 @@ only; no learner reads the model):
 
     python scripts/study_deep.py fit --exp adversary      # regress the network on the exact Q*
     python scripts/study_deep.py sweeps --exp adversary   # sweeps of value iteration vs certified
+    python scripts/study_deep.py curriculum --exp adversary  # the same under a discount curriculum
     python scripts/study_deep.py nstep --exp adversary    # mean n-step length of the learner's runs
     python scripts/study_deep.py expected --exp adversary # the learner's updates on exact targets
     python scripts/study_deep.py noise --exp adversary    # how precise Q must be to certify
@@ -12,7 +13,10 @@ only; no learner reads the model):
 (Adam on every state-action, step size falling to 0), and whether its greedy strategy certifies.
 ``sweeps``: Shapley value-iteration sweeps from 0 (each a one-step backup of every state), the
 certified probability of the greedy strategy after each count: how far one-step backups must
-carry values before the ranking of actions is right. ``nstep``: the mean number of steps a
+carry values before the ranking of actions is right. ``curriculum``: the same sweeps, but the
+first ``--curriculum-sweeps`` of them under the learners' discount curriculum
+(:func:`~deepcsrl.learn.rollout.learning_discounts` with ``--shortening``), the rest under the
+product's discounts; certified under the product's. ``nstep``: the mean number of steps a
 transition of :func:`~deepcsrl.learn.deep.n_step_transitions` spans, with and without consistent
 loop cuts, for an untrained network at several ε and rollout shapes. ``expected``: the deep
 learner's network, Adam, Polyak target (τ = 0.05 per step) and clipping, but each minibatch
@@ -54,7 +58,12 @@ from deepcsrl.learn.networks import (
     product_features,
     product_state_features,
 )
-from deepcsrl.learn.rollout import epsilon_greedy_rollout, greedy_actions, greedy_strategy
+from deepcsrl.learn.rollout import (
+    epsilon_greedy_rollout,
+    greedy_actions,
+    greedy_strategy,
+    learning_discounts,
+)
 from deepcsrl.product import build_product
 from deepcsrl.run.config import agent_config, new_learner
 from deepcsrl.run.evaluation import grid_mean
@@ -105,6 +114,23 @@ def sweeps(setup, product, counts: list[int]) -> None:
                                 torch.as_tensor(product.owner.copy())).numpy()
         print(f"{count:>6} sweeps: V at the start {values[product.start]:.4f}; greedy "
               f"{_certified(setup, product, greedy)}")
+
+
+def curriculum(setup, product, counts: list[int], shortening: float, span: int) -> None:
+    env = BatchedProductEnv(product, 1)  # only for its discounts
+    values, stage_product = np.zeros(product.num_states), product
+    for sweep in range(1, max(counts) + 1):
+        discounts = learning_discounts(env, shortening, (sweep - 1) / span)
+        if discounts != stage_product.discounts:
+            stage_product = product.with_discounts(discounts)
+        values = value_iteration(stage_product, 1, values)
+        if sweep in counts:
+            q = torch.as_tensor(np.nan_to_num(exact_q_values(stage_product, values), nan=0.0))
+            greedy = greedy_actions(q, torch.as_tensor(product.action_mask.copy()),
+                                    torch.as_tensor(product.owner.copy())).numpy()
+            factor = (1 - discounts.gamma_c) / (1 - product.discounts.gamma_c)
+            print(f"{sweep:>6} sweeps (horizons shortened {factor:.3g}-fold): V at the start "
+                  f"{values[product.start]:.4f}; greedy {_certified(setup, product, greedy)}")
 
 
 def nstep(setup, product) -> None:
@@ -248,14 +274,19 @@ def critical(run_dir: Path, checkpoint: str) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("study", choices=("fit", "sweeps", "nstep", "expected", "noise",
-                                          "critical"))
+    parser.add_argument("study", choices=("fit", "sweeps", "curriculum", "nstep", "expected",
+                                          "noise", "critical"))
     parser.add_argument("--run", type=Path, help="critical: a train run's dir")
     parser.add_argument("--checkpoint", default="checkpoint.pt", help="critical: its file")
     parser.add_argument("--exp", default="adversary")
     parser.add_argument("--steps", type=int, default=20_000, help="fit, expected: Adam steps")
     parser.add_argument("--counts", type=int, nargs="+",
-                        default=[100, 500, 1000, 2000, 4000], help="sweeps: counts to report")
+                        default=[100, 500, 1000, 2000, 4000],
+                        help="sweeps, curriculum: counts to report")
+    parser.add_argument("--shortening", type=float, default=10.0,
+                        help="curriculum: horizons shortened this many times at the start")
+    parser.add_argument("--curriculum-sweeps", type=int, default=500,
+                        help="curriculum: sweeps over which the horizons grow back")
     parser.add_argument("--encoding", choices=("one_hot", "product"), default="one_hot",
                         help="expected: one embedding per game state (the default) or per "
                              "product state")
@@ -275,6 +306,8 @@ def main() -> None:
     started = time.perf_counter()
     {"fit": lambda: fit(setup, product, args.steps),
      "sweeps": lambda: sweeps(setup, product, sorted(args.counts)),
+     "curriculum": lambda: curriculum(setup, product, sorted(args.counts), args.shortening,
+                                      args.curriculum_sweeps),
      "nstep": lambda: nstep(setup, product),
      "noise": lambda: noise(setup, product),
      "expected": lambda: expected(setup, product, args.steps, args.sampled,

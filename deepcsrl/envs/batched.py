@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from deepcsrl.product import ProductGame
+from deepcsrl.product import Discounts, ProductGame
 
 
 @dataclass
@@ -72,10 +72,11 @@ class BatchedProductEnv:
                               cumulative)
         self._cumulative = tensor(cumulative, torch.float64)
         # reward and discount of every (state, action), ε-switches included: the product's rule
-        reward, discount = product.reward_discount(np.arange(product.num_states)[:, None],
-                                                   np.arange(product.num_actions)[None, :])
-        self._reward = tensor(reward, torch.float64)  # [P, A*]
-        self._discount = tensor(discount, torch.float64)
+        self._product = product
+        self._reward = torch.empty(product.action_mask.shape, dtype=torch.float64,
+                                   device=self.device)  # [P, A*]
+        self._discount = torch.empty_like(self._reward)
+        self.set_discounts(product.discounts)
         # what the learner may read about a state
         self.owner = tensor(product.owner, torch.int64)  # [P], 0 controller, 1 environment
         self.action_mask = tensor(product.action_mask, torch.bool)  # [P, A*]
@@ -97,6 +98,22 @@ class BatchedProductEnv:
             self.generator.manual_seed(int(seed))
         self.state = torch.zeros(num_envs, dtype=torch.int64, device=self.device)
         self.elapsed = torch.zeros(num_envs, dtype=torch.int64, device=self.device)
+
+    @property
+    def product_discounts(self) -> Discounts:
+        """The discounts the product was built with: those a run is judged by."""
+        return self._product.discounts
+
+    def set_discounts(self, discounts: Discounts) -> None:
+        """Report every later step's reward and discount under ``discounts`` (the product's rule
+        and B and C states; e.g. a learner's discount curriculum). :attr:`discounts` says which
+        are in force; the product's own are those the run is judged by."""
+        product = self._product.with_discounts(discounts)
+        reward, discount = product.reward_discount(np.arange(product.num_states)[:, None],
+                                                   np.arange(product.num_actions)[None, :])
+        self._reward.copy_(torch.as_tensor(reward))
+        self._discount.copy_(torch.as_tensor(discount))
+        self.discounts = discounts
 
     def reward_discount(self, states: torch.Tensor,
                         actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

@@ -1,5 +1,5 @@
 """What both learners share: ε-greedy play of both players in a batched environment, greedy
-action choice by owner, and linear schedules."""
+action choice by owner, linear schedules and the discount curriculum."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import torch
 
 from deepcsrl.envs.batched import BatchedProductEnv
 from deepcsrl.games.game import CONTROLLER
+from deepcsrl.product import Discounts
 
 
 def greedy_actions(q: torch.Tensor, mask: torch.Tensor, owner: torch.Tensor) -> torch.Tensor:
@@ -62,6 +63,36 @@ def tolerance_strategy(q_values: Callable[[torch.Tensor], torch.Tensor], env: Ba
 def linear_schedule(start: float, end: float, fraction: float) -> float:
     """``start`` at fraction 0, ``end`` from fraction 1 on, linear between."""
     return start + (end - start) * min(max(fraction, 0.0), 1.0)
+
+
+HORIZON_STAGES = 100
+"""Steps of the discount curriculum (:func:`learning_discounts`)."""
+
+
+def learning_discounts(env: BatchedProductEnv, shortening: float, fraction: float) -> Discounts:
+    """The discounts to learn with at ``fraction`` of a discount curriculum (François-Lavet et
+    al., 2015, "How to discount deep RL"): every horizon of the product's discounts shortened
+    ``shortening``-fold at the start (:meth:`Discounts.shortened`), growing back geometrically in
+    :data:`HORIZON_STAGES` equal steps to the product's own from ``fraction`` 1 on. A pure
+    function of ``fraction``, so a resumed run learns under the same discounts; each stage
+    changes ``env``'s tables once (:meth:`BatchedProductEnv.set_discounts`).
+
+    With B rewards ``1 − γ_B`` a state's value builds over ~``1/(1 − γ_B)`` visits of B; short
+    horizons build the ranking in fewer backups (adversary, value iteration from 0 —
+    ``scripts/study_deep.py curriculum``: the greedy strategy certifies the optimum after 600
+    sweeps with a 10-fold shortening over 500 of them, after 2,800 without).
+    """
+    stage = min(int(max(fraction, 0.0) * HORIZON_STAGES), HORIZON_STAGES)
+    return env.product_discounts.shortened(shortening ** (1.0 - stage / HORIZON_STAGES))
+
+
+def follow_curriculum(env: BatchedProductEnv, shortening: float, fraction: float) -> float:
+    """Put :func:`learning_discounts` in force in ``env`` (only when they change); returns the
+    horizon's shortening factor now in force (1: the product's discounts)."""
+    discounts = learning_discounts(env, shortening, fraction)
+    if discounts != env.discounts:
+        env.set_discounts(discounts)
+    return (1.0 - discounts.gamma_c) / (1.0 - env.product_discounts.gamma_c)
 
 
 @dataclass

@@ -24,7 +24,7 @@ from deepcsrl.learn.networks import (
 )
 from deepcsrl.learn.tabular import TabularConfig, TabularLearner
 from deepcsrl.options import build_config, check_range, check_ranges, coerce
-from deepcsrl.product import ProductGame, build_product
+from deepcsrl.product import ProductError, ProductGame, build_product
 from deepcsrl.run.checkpoints import check_run_dir
 
 log = logging.getLogger("deepcsrl.training")
@@ -135,6 +135,11 @@ def build_run(cfg: DictConfig, out_dir: Path) -> Run:
     config = agent_config(cfg.agent)
     saved = check_run_dir(cfg, out_dir)
     setup = build_setup(cfg)
+    shortening = getattr(config, "horizon_shortening", 1.0)
+    try:
+        setup.discounts.shortened(shortening)
+    except ProductError as error:
+        raise ConfigError(f"agent.horizon_shortening={shortening:g}: {error}") from None
     if cfg.train.get("optimum", "solve") == "solve":
         bounds = optimum(cfg, setup)  # the exact optimum, to judge the learned strategy against
         product = bounds.product  # at the configured discounts: the game the learner plays

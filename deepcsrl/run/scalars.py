@@ -26,7 +26,8 @@ class ScalarLogger:
         self._time, self._steps = now, step
         self.writer.add_scalar("losses/td_loss", stats["td_loss"], step)
         self.writer.add_scalar("charts/epsilon", stats["epsilon"], step)
-        for name in ("alpha", "learning_rate", "action_gap", "gradient_steps"):
+        for name in ("alpha", "learning_rate", "action_gap", "horizon_shortening",
+                     "gradient_steps"):
             if name in stats:
                 self.writer.add_scalar(f"charts/{name}", stats[name], step)
         self.writer.add_scalar("charts/SPS", sps, step)
