@@ -15,6 +15,7 @@ from deepcsrl.experiment import ConfigError, build_setup
 from deepcsrl.learn.deep import DeepConfig, DeepLearner, train_deep
 from deepcsrl.learn.networks import one_hot_game_features, product_features
 from deepcsrl.learn.rollout import HORIZON_STAGES, follow_curriculum, learning_discounts
+from deepcsrl.learn.tabular import TabularConfig, TabularLearner, train_tabular
 from deepcsrl.logic import translate
 from deepcsrl.product import Discounts, ProductError, build_product
 from deepcsrl.run.config import build_run
@@ -148,3 +149,21 @@ def test_a_learner_stopped_in_the_curriculum_resumes_bit_for_bit():
     train_deep(env, config, resumed)
     assert all(torch.equal(a, b) for a, b in zip(resumed.network.state_dict().values(),
                                                   learner.network.state_dict().values()))
+
+
+def test_tabular_on_a_curriculum_learns_the_product_values():
+    product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
+    env = BatchedProductEnv(product, 64, max_steps=20, seed=0)
+    config = TabularConfig(total_steps=64 * 4000, num_envs=64, alpha_start=0.5, alpha_end=0.0,
+                           epsilon_start=0.5, epsilon_end=0.5, horizon_shortening=1.9,
+                           horizon_fraction=0.5)
+    seen = []
+    learner = TabularLearner.fresh(env, config)
+    env.reset()
+    train_tabular(env, config, learner, lambda _, stats: seen.append(stats["horizon_shortening"]))
+    assert seen[0] > 1.8 and seen[-1] == 1.0 and env.discounts == product.discounts
+    exact = solve_discounted(product)
+    learned = np.where(product.action_mask, learner.q.numpy(), np.nan)
+    assert np.nanmax(np.abs(learned - exact.q_values)) < 0.02
+    assert certified_probability(product, learner.strategy(env))[product.start] == \
+        pytest.approx(0.6)

@@ -32,6 +32,7 @@ from deepcsrl.envs.batched import BatchedProductEnv
 from deepcsrl.learn.relabel import Relabeler
 from deepcsrl.learn.rollout import (
     epsilon_greedy_rollout,
+    follow_curriculum,
     greedy_strategy,
     linear_schedule,
     state_values,
@@ -77,13 +78,21 @@ class TabularConfig:
     relabel: bool = False
     """Counterfactual relabeling: every sampled game step also updates the same step from every
     other DRA state and copy (see :mod:`deepcsrl.learn.relabel`). One-step targets only."""
+    horizon_shortening: float = 1.0
+    """Discount curriculum: learn first with every horizon ``1/(1−γ)`` of the product's
+    discounts divided by this (≥ 1; 1 keeps them), growing back geometrically to the product's
+    own over ``horizon_fraction`` of ``total_steps`` (see
+    :func:`~deepcsrl.learn.rollout.learning_discounts`); the run is judged by the product's."""
+    horizon_fraction: float = 0.25
+    """Fraction of ``total_steps`` over which the discount curriculum ends."""
 
     RANGES: ClassVar[dict] = {
         "total_steps": (1, None, "[]"), "num_envs": (1, None, "[]"),
         "episode_length": (1, None, "[]"), "epsilon_start": (0, 1, "[]"),
         "epsilon_end": (0, 1, "[]"), "alpha_start": (0, 1, "[]"), "alpha_end": (0, 1, "[]"),
         "q_init": (None, None, "[]"), "rollout_length": (1, None, "[]"), "lam": (0, 1, "[]"),
-        "action_gap": (0, 1, "[)"),
+        "action_gap": (0, 1, "[)"), "horizon_shortening": (1, None, "[)"),
+        "horizon_fraction": (0, 1, "(]"),
     }
     """Allowed values, checked by :func:`deepcsrl.options.build_config` and here."""
 
@@ -165,6 +174,8 @@ def train_tabular(
         fraction = learner.env_steps / config.total_steps
         epsilon = linear_schedule(config.epsilon_start, config.epsilon_end, fraction)
         alpha = linear_schedule(config.alpha_start, config.alpha_end, fraction)
+        shortening = follow_curriculum(env, config.horizon_shortening, learner.env_steps / (
+            config.horizon_fraction * config.total_steps))  # env reports rewards under these
 
         # --- act: T steps of ε-greedy play for whichever player owns each play's state
         played = epsilon_greedy_rollout(env, lambda states: q[states], epsilon, T, torch.float64)
@@ -201,7 +212,7 @@ def train_tabular(
         learner.env_steps += N * T
         iteration = learner.env_steps // (N * T)  # counts across resumed runs too
         if on_iteration is not None and iteration % log_every == 0:
-            stats = {"epsilon": epsilon, "alpha": alpha,
+            stats = {"epsilon": epsilon, "alpha": alpha, "horizon_shortening": shortening,
                      "td_loss": float((td_error ** 2).sum() / weight.sum())}
             if on_iteration(learner, stats) is False:
                 break
