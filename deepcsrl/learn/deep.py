@@ -21,6 +21,11 @@ loss, gradient clipping and Adam (step size annealed linearly, by default to 0);
 network follows the online one by Polyak averaging (``target_tau`` < 1) or hard copies every
 ``target_update_every`` gradient steps (``target_tau`` = 1).
 
+With ``horizon_shortening`` > 1 the first ``horizon_fraction`` of the run learns under shortened
+horizons that grow back to the product's discounts (a discount curriculum,
+:func:`~deepcsrl.learn.rollout.learning_discounts`): the env reports rewards and discounts under
+those in force.
+
 Rewards are multiplied by one global ``reward_scale`` (default ``1 / max reward`` = ``1/(1-γ_B)``,
 so a B visit is worth 1 and values lie in [0, 1/(1-γ_B)]); this leaves every strategy unchanged,
 and :meth:`DeepLearner.q_values` divides it back out. Rewards are never clipped.

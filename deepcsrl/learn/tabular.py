@@ -13,7 +13,9 @@ on C, ``γ`` elsewhere; ε-switches 0 and 1). When several plays update the same
 iteration, the entry moves by α times the *mean* of their TD errors (one averaged update, the same
 as one play would make with the averaged target), so the effective step size does not depend on
 how many plays collide. ε and α fall linearly from their start to their end value over
-``total_steps`` environment steps (the paper: 0.5 → 0.05).
+``total_steps`` environment steps (the paper: 0.5 → 0.05). With ``horizon_shortening`` > 1 the
+first ``horizon_fraction`` of the run learns under shortened horizons that grow back to the
+product's discounts (:func:`~deepcsrl.learn.rollout.learning_discounts`).
 
 The learner never reads transition probabilities: only the environment's samples and the known
 automaton-derived reward and discount.
