@@ -90,6 +90,15 @@ def test_an_impossible_shortening_is_refused_before_any_solving(tmp_path):
     assert build_setup(cfg).discounts.gamma_c == 0.9
 
 
+def deep_learner_and_env(product, config):
+    """A fresh deep learner (one-hot encoding, seed 0) and its 64-play env, reset."""
+    env = BatchedProductEnv(product, 64, max_steps=20, seed=0)
+    features = product_features(env, one_hot_game_features(product.game.num_states))
+    learner = DeepLearner(env, config, features, seed=0)
+    env.reset()
+    return learner, env
+
+
 @pytest.mark.slow  # 9-17 s; CI runs it (.ci/run)
 def test_a_learner_on_a_curriculum_learns_the_product_values():
     product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
@@ -98,15 +107,8 @@ def test_a_learner_on_a_curriculum_learns_the_product_values():
                         learning_rate=3e-3, gradient_steps=8, epsilon_start=0.5,
                         epsilon_end=0.3, horizon_shortening=1.9, horizon_fraction=0.5)
 
-    def learner_and_env():
-        env = BatchedProductEnv(product, 64, max_steps=20, seed=0)
-        features = product_features(env, one_hot_game_features(product.game.num_states))
-        learner = DeepLearner(env, config, features, seed=0)
-        env.reset()
-        return learner, env
-
     seen = []
-    learner, env = learner_and_env()
+    learner, env = deep_learner_and_env(product, config)
     train_deep(env, config, learner, lambda _, stats: seen.append(stats["horizon_shortening"]),
                log_every=100)
     # logged at iteration 100, whose discounts were set from the 99 · 64 env steps before it
@@ -128,20 +130,13 @@ def test_a_learner_stopped_in_the_curriculum_resumes_bit_for_bit():
                         buffer_size=5000, batch_size=64, learning_starts=500, gradient_steps=2,
                         horizon_shortening=1.9, horizon_fraction=0.8)
 
-    def learner_and_env():
-        env = BatchedProductEnv(product, 64, max_steps=20, seed=0)
-        features = product_features(env, one_hot_game_features(product.game.num_states))
-        learner = DeepLearner(env, config, features, seed=0)
-        env.reset()
-        return learner, env
-
-    learner, env = learner_and_env()
+    learner, env = deep_learner_and_env(product, config)
     train_deep(env, config, learner)
-    stopped, env = learner_and_env()
+    stopped, env = deep_learner_and_env(product, config)
     train_deep(env, config, stopped, stop=lambda: stopped.env_steps >= 64 * 2 * 30)
     state = {"learner": stopped.state_dict(), "env": env.state.clone(),
              "elapsed": env.elapsed.clone(), "generator": env.generator.get_state()}
-    resumed, env = learner_and_env()
+    resumed, env = deep_learner_and_env(product, config)
     assert env.discounts == product.discounts  # a fresh env: the curriculum puts them back
     resumed.load_state_dict(state["learner"])
     env.state, env.elapsed = state["env"], state["elapsed"]
