@@ -79,8 +79,9 @@ def learning_discounts(env: BatchedProductEnv, shortening: float, fraction: floa
 
     With B rewards ``1 − γ_B`` a state's value builds over ~``1/(1 − γ_B)`` visits of B; short
     horizons build the ranking in fewer backups (adversary, value iteration from 0 —
-    ``scripts/study_deep.py curriculum``: the greedy strategy certifies the optimum after 600
-    sweeps with a 10-fold shortening over 500 of them, after 2,800 without).
+    ``scripts/study_deep.py curriculum --shortening 90 --curriculum-sweeps 300``: the greedy
+    strategy certifies the optimum at the start and on the grid after 300 sweeps, after 2,800
+    without).
     """
     stage = min(int(max(fraction, 0.0) * HORIZON_STAGES), HORIZON_STAGES)
     return env.product_discounts.shortened(shortening ** (1.0 - stage / HORIZON_STAGES))
