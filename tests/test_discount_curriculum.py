@@ -14,7 +14,12 @@ from deepcsrl.exact import certified_probability, solve_discounted
 from deepcsrl.experiment import ConfigError, build_setup
 from deepcsrl.learn.deep import DeepConfig, DeepLearner, train_deep
 from deepcsrl.learn.networks import one_hot_game_features, product_features
-from deepcsrl.learn.rollout import HORIZON_STAGES, follow_curriculum, learning_discounts
+from deepcsrl.learn.rollout import (
+    HORIZON_STAGES,
+    DiscountCurriculum,
+    follow_curriculum,
+    learning_discounts,
+)
 from deepcsrl.learn.tabular import TabularConfig, TabularLearner, train_tabular
 from deepcsrl.logic import translate
 from deepcsrl.product import Discounts, ProductError, build_product
@@ -77,9 +82,10 @@ def test_the_schedule_grows_horizons_back_in_stages_and_ends_at_the_product_disc
     gamma_b = [learning_discounts(env, 1.5, f).gamma_b for f in fractions]
     assert (np.diff(gamma_b) >= 0).all()  # horizons only grow
     assert len(set(gamma_b)) == HORIZON_STAGES + 1  # piecewise constant: one value per stage
-    assert follow_curriculum(env, 1.5, 0.0) == pytest.approx(1.5)
+    config = DiscountCurriculum(horizon_shortening=1.5, horizon_fraction=0.5)
+    assert follow_curriculum(env, config, 0, 100) == pytest.approx(1.5)
     assert env.discounts == product.discounts.shortened(1.5)
-    assert follow_curriculum(env, 1.5, 1.0) == 1.0 and env.discounts == product.discounts
+    assert follow_curriculum(env, config, 50, 100) == 1.0 and env.discounts == product.discounts
 
 
 def test_an_impossible_shortening_is_refused_before_any_solving(tmp_path):

@@ -50,6 +50,7 @@ from deepcsrl.learn.networks import QNetwork
 from deepcsrl.learn.relabel import Relabeler
 from deepcsrl.learn.replay import Batch, ReplayBuffer
 from deepcsrl.learn.rollout import (
+    DiscountCurriculum,
     epsilon_greedy_rollout,
     follow_curriculum,
     greedy_actions,
@@ -65,7 +66,7 @@ LOSSES = ("huber", "mse")
 
 
 @dataclass
-class DeepConfig:
+class DeepConfig(DiscountCurriculum):
     """Hyper-parameters of deep minimax-Q: the defaults of ``agent=deep`` (registered as its
     structured config, :mod:`deepcsrl.configs.schema`)."""
 
@@ -128,13 +129,6 @@ class DeepConfig:
     the env steps/s on adversary (one-hot), 3.9x at N = 20, where the dense embedding update is
     memory-bound. Off by default: the defaults' results were measured without it, and it changes
     the rounding, so runs differ (robust seed 0 ended certified 0 with it, 1.0 without)."""
-    horizon_shortening: float = 1.0
-    """Discount curriculum: learn first with every horizon ``1/(1−γ)`` of the product's
-    discounts divided by this (≥ 1; 1 keeps them), growing back geometrically to the product's
-    own over ``horizon_fraction`` of ``total_steps`` (see
-    :func:`~deepcsrl.learn.rollout.learning_discounts`); the run is judged by the product's."""
-    horizon_fraction: float = 0.25
-    """Fraction of ``total_steps`` over which the discount curriculum ends."""
     epsilon_start: float = 0.2
     """ε-greedy for both players, falling linearly over ``exploration_fraction`` of the run ..."""
     epsilon_end: float = 0.05
@@ -170,7 +164,7 @@ class DeepConfig:
         "max_grad_norm": (0, None, "()"), "epsilon_start": (0, 1, "[]"),
         "epsilon_end": (0, 1, "[]"), "exploration_fraction": (0, 1, "(]"),
         "reward_scale": (0, None, "()"), "average_horizon": (0, None, "[]"),
-        "horizon_shortening": (1, None, "[)"), "horizon_fraction": (0, 1, "(]"),
+        **DiscountCurriculum.CURRICULUM_RANGES,
     }
     """Allowed values, checked by :func:`deepcsrl.options.build_config` and here."""
 
@@ -381,8 +375,8 @@ def train_deep(
             group["lr"] = learning_rate
         action_gap = config.action_gap if config.action_gap_end is None else linear_schedule(
             config.action_gap, config.action_gap_end, learner.env_steps / config.total_steps)
-        shortening = follow_curriculum(env, config.horizon_shortening, learner.env_steps / (
-            config.horizon_fraction * config.total_steps))  # env reports rewards under these
+        # the env reports rewards and discounts under these
+        shortening = follow_curriculum(env, config, learner.env_steps, config.total_steps)
 
         # --- act: T steps of ε-greedy play for whichever player owns each play's state
         with phase("act"):

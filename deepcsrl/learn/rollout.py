@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 import torch
@@ -87,10 +88,30 @@ def learning_discounts(env: BatchedProductEnv, shortening: float, fraction: floa
     return env.product_discounts.shortened(shortening ** (1.0 - stage / HORIZON_STAGES))
 
 
-def follow_curriculum(env: BatchedProductEnv, shortening: float, fraction: float) -> float:
-    """Put :func:`learning_discounts` in force in ``env`` (only when they change); returns the
-    horizon's shortening factor now in force (1: the product's discounts)."""
-    discounts = learning_discounts(env, shortening, fraction)
+@dataclass
+class DiscountCurriculum:
+    """The discount curriculum's options, shared by both learners' configs (which extend this)."""
+
+    horizon_shortening: float = 1.0
+    """Discount curriculum: learn first with every horizon ``1/(1−γ)`` of the product's
+    discounts divided by this (≥ 1; 1 keeps them), growing back geometrically to the product's
+    own over ``horizon_fraction`` of ``total_steps`` (see :func:`learning_discounts`); the run
+    is judged by the product's."""
+    horizon_fraction: float = 0.25
+    """Fraction of ``total_steps`` over which the discount curriculum ends."""
+
+    CURRICULUM_RANGES: ClassVar[dict] = {"horizon_shortening": (1, None, "[)"),
+                                         "horizon_fraction": (0, 1, "(]")}
+    """Allowed values (part of each learner config's ``RANGES``)."""
+
+
+def follow_curriculum(env: BatchedProductEnv, config: DiscountCurriculum, env_steps: int,
+                      total_steps: int) -> float:
+    """Put :func:`learning_discounts` after ``env_steps`` of ``total_steps`` in force in ``env``
+    (only when they change); returns the horizons' shortening factor now in force (1: the
+    product's discounts)."""
+    discounts = learning_discounts(env, config.horizon_shortening,
+                                   env_steps / (config.horizon_fraction * total_steps))
     if discounts != env.discounts:
         env.set_discounts(discounts)
     return (1.0 - discounts.gamma_c) / (1.0 - env.product_discounts.gamma_c)

@@ -33,6 +33,7 @@ import torch
 from deepcsrl.envs.batched import BatchedProductEnv
 from deepcsrl.learn.relabel import Relabeler
 from deepcsrl.learn.rollout import (
+    DiscountCurriculum,
     epsilon_greedy_rollout,
     follow_curriculum,
     greedy_strategy,
@@ -44,7 +45,7 @@ from deepcsrl.options import check_ranges
 
 
 @dataclass
-class TabularConfig:
+class TabularConfig(DiscountCurriculum):
     """Hyper-parameters of tabular minimax-Q: the defaults of ``agent=tabular`` (registered as
     its structured config, :mod:`deepcsrl.configs.schema`). The paper's schedules are
     ε 0.5 → 0.05 and α 0.5 → 0.05; α falls to 0 here so the final greedy strategy is the
@@ -80,21 +81,13 @@ class TabularConfig:
     relabel: bool = False
     """Counterfactual relabeling: every sampled game step also updates the same step from every
     other DRA state and copy (see :mod:`deepcsrl.learn.relabel`). One-step targets only."""
-    horizon_shortening: float = 1.0
-    """Discount curriculum: learn first with every horizon ``1/(1−γ)`` of the product's
-    discounts divided by this (≥ 1; 1 keeps them), growing back geometrically to the product's
-    own over ``horizon_fraction`` of ``total_steps`` (see
-    :func:`~deepcsrl.learn.rollout.learning_discounts`); the run is judged by the product's."""
-    horizon_fraction: float = 0.25
-    """Fraction of ``total_steps`` over which the discount curriculum ends."""
 
     RANGES: ClassVar[dict] = {
         "total_steps": (1, None, "[]"), "num_envs": (1, None, "[]"),
         "episode_length": (1, None, "[]"), "epsilon_start": (0, 1, "[]"),
         "epsilon_end": (0, 1, "[]"), "alpha_start": (0, 1, "[]"), "alpha_end": (0, 1, "[]"),
         "q_init": (None, None, "[]"), "rollout_length": (1, None, "[]"), "lam": (0, 1, "[]"),
-        "action_gap": (0, 1, "[)"), "horizon_shortening": (1, None, "[)"),
-        "horizon_fraction": (0, 1, "(]"),
+        "action_gap": (0, 1, "[)"), **DiscountCurriculum.CURRICULUM_RANGES,
     }
     """Allowed values, checked by :func:`deepcsrl.options.build_config` and here."""
 
@@ -176,8 +169,8 @@ def train_tabular(
         fraction = learner.env_steps / config.total_steps
         epsilon = linear_schedule(config.epsilon_start, config.epsilon_end, fraction)
         alpha = linear_schedule(config.alpha_start, config.alpha_end, fraction)
-        shortening = follow_curriculum(env, config.horizon_shortening, learner.env_steps / (
-            config.horizon_fraction * config.total_steps))  # env reports rewards under these
+        # the env reports rewards and discounts under these
+        shortening = follow_curriculum(env, config, learner.env_steps, config.total_steps)
 
         # --- act: T steps of ε-greedy play for whichever player owns each play's state
         played = epsilon_greedy_rollout(env, lambda states: q[states], epsilon, T, torch.float64)

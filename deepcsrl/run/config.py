@@ -135,11 +135,11 @@ def build_run(cfg: DictConfig, out_dir: Path) -> Run:
     config = agent_config(cfg.agent)
     saved = check_run_dir(cfg, out_dir)
     setup = build_setup(cfg)
-    shortening = getattr(config, "horizon_shortening", 1.0)
     try:
-        setup.discounts.shortened(shortening)
+        setup.discounts.shortened(config.horizon_shortening)
     except ProductError as error:
-        raise ConfigError(f"agent.horizon_shortening={shortening:g}: {error}") from None
+        raise ConfigError(f"agent.horizon_shortening={config.horizon_shortening:g}: {error}"
+                          ) from None
     if cfg.train.get("optimum", "solve") == "solve":
         bounds = optimum(cfg, setup)  # the exact optimum, to judge the learned strategy against
         product = bounds.product  # at the configured discounts: the game the learner plays
