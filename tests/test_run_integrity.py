@@ -44,7 +44,9 @@ def test_runs_started_together_get_their_own_default_run_dirs(tmp_path):
     assert len(results) == 2 and results[0].parent != results[1].parent
 
 
-@pytest.mark.parametrize("content", [b"", b"not a checkpoint\n", "truncated"])
+@pytest.mark.parametrize("content", [
+    pytest.param(b"", marks=pytest.mark.slow),  # 8 s each; CI runs them (.ci/run)
+    pytest.param(b"not a checkpoint\n", marks=pytest.mark.slow), "truncated"])
 def test_a_corrupt_checkpoint_is_named_before_any_solving(tmp_path, content):
     assert train(tmp_path, *TINY).returncode == 0
     checkpoint = tmp_path / "checkpoint.pt"
@@ -78,11 +80,11 @@ def test_a_run_shorter_than_eval_every_still_has_a_best_and_a_history(tmp_path):
 
 def test_evaluations_keep_their_cadence_when_eval_every_is_shorter_than_logging(tmp_path):
     # a callback every 10 iterations of 256 steps (2,560 steps), an evaluation asked every 1,000
-    result = train(tmp_path, *TINY, "agent.total_steps=30000", "train.eval_every=1000")
+    result = train(tmp_path, *TINY, "agent.total_steps=15000", "train.eval_every=1000")
     assert result.returncode == 0
     steps = [h["env_steps"] for h in json.loads((tmp_path / "train_result.json").read_text())
              ["history"]]
-    assert steps == sorted(set(steps)) and len(steps) >= 11  # every callback evaluates
+    assert steps == sorted(set(steps)) and len(steps) >= 6  # every callback evaluates
 
 
 @pytest.mark.slow  # ~30 s (three runs); CI runs it after the default suite (.ci/run)

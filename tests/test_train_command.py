@@ -63,6 +63,7 @@ def test_writes_results_checkpoints_and_tensorboard(tmp_path):
     assert images == len(data["history"])  # every evaluation, the final one included
 
 
+@pytest.mark.slow  # 16 s: three runs; CI runs it (.ci/run)
 def test_resume_gives_the_same_q_table_as_an_uninterrupted_run(tmp_path):
     whole, parts = tmp_path / "whole", tmp_path / "parts"
     assert train(whole, *TINY).returncode == 0
