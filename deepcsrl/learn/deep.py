@@ -4,7 +4,9 @@ Read top to bottom (:func:`train_deep`): each iteration every play takes ``n_ste
 (argmax of the online network at controller states, argmin at environment states, among available
 actions); each step becomes a transition that runs on through the following steps as long as both
 players acted greedily there and the episode was not cut (n-step returns multiply the per-step
-discounts; an exploring player would bias them), and, with ``relabel``, every sampled game step
+discounts; an exploring player would bias them; with ``exploration_repeat_mu``, εz-greedy, a
+player's transitions also run on through its own repeated exploratory action), and, with
+``relabel``, every sampled game step
 also yields its counterfactual siblings for all DRA states and copies (one-step). Transitions go
 to a replay buffer on the device with their own reward, discount, next owner and next action mask.
 Then ``gradient_steps`` minibatches regress
@@ -46,6 +48,7 @@ import torch
 from torch import nn
 
 from deepcsrl.envs.batched import BatchedProductEnv
+from deepcsrl.games.game import CONTROLLER, ENVIRONMENT
 from deepcsrl.learn.networks import QNetwork
 from deepcsrl.learn.relabel import Relabeler
 from deepcsrl.learn.replay import Batch, ReplayBuffer
@@ -135,6 +138,11 @@ class DeepConfig(DiscountCurriculum):
     """... to this, then constant."""
     exploration_fraction: float = 0.5
     """Fraction of ``total_steps`` over which ε falls linearly, then stays at ``epsilon_end``."""
+    exploration_repeat_mu: float = 0.0
+    """εz-greedy (Dabney et al., ICLR 2021): an exploratory action is repeated for n of its
+    player's moves, P(n) ∝ n^(−μ) up to ``n_step``, and the n-step transitions of that player
+    run on through its repeats (see :func:`n_step_transitions`). 0: plain ε-greedy; Dabney et
+    al. use μ = 2. Otherwise above 1."""
     reward_scale: float | None = None
     """Global factor on rewards (null: 1 / the largest reward, i.e. 1/(1-γ_B))."""
     average_horizon: int = 0
@@ -164,6 +172,7 @@ class DeepConfig(DiscountCurriculum):
         "max_grad_norm": (0, None, "()"), "epsilon_start": (0, 1, "[]"),
         "epsilon_end": (0, 1, "[]"), "exploration_fraction": (0, 1, "(]"),
         "reward_scale": (0, None, "()"), "average_horizon": (0, None, "[]"),
+        "exploration_repeat_mu": (0, None, "[]"),
         **DiscountCurriculum.CURRICULUM_RANGES,
     }
     """Allowed values, checked by :func:`deepcsrl.options.build_config` and here."""
@@ -172,6 +181,9 @@ class DeepConfig(DiscountCurriculum):
         if self.loss not in LOSSES:
             raise ValueError(f"loss={self.loss!r} is not one of {LOSSES}")
         check_ranges(self, self.RANGES)
+        if 0 < self.exploration_repeat_mu <= 1:
+            raise ValueError(f"exploration_repeat_mu={self.exploration_repeat_mu!r} must be 0 "
+                             "(plain ε-greedy) or above 1 (a zeta distribution needs μ > 1)")
 
 
 class DeepLearner:
@@ -274,7 +286,7 @@ def follow(slow: nn.Module, fast: nn.Module, weight: float) -> None:
 
 
 def n_step_transitions(rewards, discounts, states, next_states, greedy_taken, cut,
-                       consistent: bool = False):
+                       consistent: bool = False, repeated=None, owner=None):
     """Transitions that run on through greedy steps. All inputs ``[T, N]``; returns the return,
     the product of discounts, the state bootstrapped from and whether the transition closed a
     loop, each ``[T, N]``. From step t the transition takes steps t..u, where u is the last step
@@ -284,16 +296,34 @@ def n_step_transitions(rewards, discounts, states, next_states, greedy_taken, cu
     Bellemare et al.'s consistent Bellman operator), so a loop the other player can hold forever
     is worth what it earns, not ``V`` discounted once.
 
+    With ``repeated`` (εz-greedy's runs, :func:`~deepcsrl.learn.rollout.epsilon_greedy_rollout`)
+    and ``owner`` (who moved at each step), a transition started by a player also runs on
+    through that player's own repeated exploratory moves (an uncorrected return, as in Peng's
+    Q(λ)): the return of repeating an action against the greedy opponent. For the controller it
+    is a lower estimate of Q*, for the environment an upper one — harmless to the greedy choice
+    where the repeated action is not the best, and exact where repeating it is (a wait).
+
     Vectorized over all pairs (t, u), ``[T, T, N]``: no Python loop over steps.
     """
     T, N = rewards.shape
     steps = torch.arange(T, device=rewards.device)
-    # run_on[u]: a transition that reached step u-1 goes on into step u
-    run_on = torch.ones_like(greedy_taken)
-    run_on[1:] = greedy_taken[1:] & ~cut[:-1]
-    stops = torch.cumsum((~run_on).long(), dim=0)  # [T, N]
     later = steps[None, :, None] >= steps[:, None, None]  # [T(t), T(u), 1]: u >= t
-    alive = later & (stops[None, :, :] == stops[:, None, :])  # steps t+1..u all ran on
+
+    def alive_through(run_on):
+        """``[T, T, N]``: steps t+1..u all ran on (``run_on[u]``: a transition that reached
+        step u-1 goes on into step u)."""
+        run_on = run_on.clone()
+        run_on[0] = True
+        run_on[1:] &= ~cut[:-1]
+        stops = torch.cumsum((~run_on).long(), dim=0)  # [T, N]
+        return later & (stops[None, :, :] == stops[:, None, :])
+
+    if repeated is None:
+        alive = alive_through(greedy_taken)
+    else:  # each player's transitions also run on through its own repeated moves
+        alive = torch.stack([alive_through(greedy_taken | (repeated & (owner == player)))
+                             for player in (CONTROLLER, ENVIRONMENT)])  # [2, T, T, N]
+        alive = torch.where(owner[:, None, :] == CONTROLLER, alive[0], alive[1])
     last = torch.where(alive, steps[None, :, None], -1).amax(dim=1)  # [T, N]
     end = last
     loops = torch.zeros_like(greedy_taken)
@@ -380,12 +410,15 @@ def train_deep(
 
         # --- act: T steps of ε-greedy play for whichever player owns each play's state
         with phase("act"):
-            played = epsilon_greedy_rollout(env, network, epsilon, T, torch.float32)
+            played = epsilon_greedy_rollout(env, network, epsilon, T, torch.float32,
+                                            config.exploration_repeat_mu)
         state, action, successor = played.state, played.action, played.next_state  # [T, N]
         with phase("n_step"):
+            repeats = ({"repeated": played.repeated, "owner": env.owner[state]}
+                       if config.exploration_repeat_mu > 0 else {})
             returns, products, ends, loops = n_step_transitions(
                 played.reward, played.discount, state, successor, played.greedy,
-                played.truncated, config.consistent)
+                played.truncated, config.consistent, **repeats)
         new = {"state": state.view(-1), "action": action.view(-1), "reward": returns.view(-1),
                "discount": products.view(-1), "next_state": ends.view(-1),
                "loop": loops.view(-1)}

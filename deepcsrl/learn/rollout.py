@@ -122,37 +122,76 @@ class Rollout:
     """``T`` steps of ``N`` plays; every field has shape ``[T, N]``.
 
     ``next_state`` is the true successor, also where the episode was truncated after the step
-    (``truncated``); ``greedy`` says whether the action taken was the greedy one.
+    (``truncated``); ``greedy`` says whether the action taken was the greedy one; ``repeated``
+    whether it continued its player's exploratory run (εz-greedy; all False without it).
     """
 
     state: torch.Tensor
     action: torch.Tensor
     greedy: torch.Tensor
+    repeated: torch.Tensor
     reward: torch.Tensor
     discount: torch.Tensor
     next_state: torch.Tensor
     truncated: torch.Tensor
 
 
+def zeta_weights(mu: float, longest: int) -> torch.Tensor:
+    """``float64 [longest]``: P(n) ∝ n^(−μ) for run lengths n = 1 … ``longest`` (a zeta
+    distribution cut at ``longest``; mean ~3.2 moves for μ = 2 and ``longest`` = 100)."""
+    return torch.arange(1, longest + 1, dtype=torch.float64) ** -mu
+
+
 @torch.no_grad()
 def epsilon_greedy_rollout(env: BatchedProductEnv, q_values: Callable[[torch.Tensor], torch.Tensor],
-                           epsilon: float, steps: int, dtype: torch.dtype) -> Rollout:
+                           epsilon: float, steps: int, dtype: torch.dtype,
+                           repeat_mu: float = 0.0) -> Rollout:
     """Every play takes ``steps`` steps; at each, whoever owns the state acts greedily on
     ``q_values(states) [N, A*]`` (argmax for the controller, argmin for the environment) or, with
     probability ε, uniformly among the available actions. ``dtype`` is that of the random draws
-    (it fixes how the generator is consumed, so a learner's runs stay reproducible)."""
+    (it fixes how the generator is consumed, so a learner's runs stay reproducible).
+
+    With ``repeat_mu`` μ > 1, εz-greedy (Dabney et al., ICLR 2021, "Temporally-extended
+    ε-greedy exploration"): an exploratory action is repeated for n of its player's own moves,
+    n drawn from P(n) ∝ n^(−μ) up to ``steps``, as long as it stays available; while a play's
+    run lasts, the other player of that play acts greedily (so a run's return is that of the
+    repeated action against the greedy opponent). Runs end with the rollout. A repeated action
+    can reach states one-step ε-greedy visits only by chance (a wait of many moves, a walk across
+    the grid). With μ = 0 (off) the generator is consumed exactly as plain ε-greedy.
+    """
     N, device = env.num_envs, env.device
     columns: dict[str, list[torch.Tensor]] = {name: [] for name in Rollout.__dataclass_fields__}
+    plays = torch.arange(N, device=device)
+    repeating = repeat_mu > 0
+    if repeating:
+        lengths = zeta_weights(repeat_mu, steps).to(device=device, dtype=dtype)
+        run_action = torch.zeros(N, dtype=torch.int64, device=device)
+        run_owner = torch.zeros(N, dtype=torch.int64, device=device)
+        run_left = torch.zeros(N, dtype=torch.int64, device=device)  # owner's moves still to go
     for _ in range(steps):
         state = env.state
         mask = env.action_mask[state]  # [N, A*]
-        greedy = greedy_actions(q_values(state), mask, env.owner[state])
+        owner = env.owner[state]
+        greedy = greedy_actions(q_values(state), mask, owner)
         random = torch.multinomial(mask.to(dtype), 1, generator=env.generator)[:, 0]
         explore = torch.rand(N, generator=env.generator, device=device, dtype=dtype) < epsilon
         action = torch.where(explore, random, greedy)
+        repeated = torch.zeros_like(explore)
+        if repeating:
+            mine = (run_left > 0) & (run_owner == owner)
+            repeated = mine & mask[plays, run_action]
+            run_left = torch.where(mine & ~repeated, 0, run_left)  # unavailable: the run ends
+            open_elsewhere = (run_left > 0) & ~mine  # the other player's run: play greedily
+            start = explore & ~repeated & ~open_elsewhere
+            drawn = torch.multinomial(lengths.expand(N, -1), 1, generator=env.generator)[:, 0]
+            run_action = torch.where(start, random, run_action)
+            run_owner = torch.where(start, owner, run_owner)
+            run_left = torch.where(start, drawn, run_left - repeated.long())  # drawn = n - 1
+            action = torch.where(repeated, run_action, torch.where(start, random, greedy))
         step = env.step(action, check=False)
         for name, value in (("state", state), ("action", action), ("greedy", action == greedy),
-                            ("reward", step.reward), ("discount", step.discount),
-                            ("next_state", step.next_state), ("truncated", step.truncated)):
+                            ("repeated", repeated), ("reward", step.reward),
+                            ("discount", step.discount), ("next_state", step.next_state),
+                            ("truncated", step.truncated)):
             columns[name].append(value)
     return Rollout(**{name: torch.stack(values) for name, values in columns.items()})

@@ -1,0 +1,127 @@
+"""εz-greedy exploration (``exploration_repeat_mu``): repeated exploratory actions in the shared
+rollout, and deep n-step transitions that run on through a player's own repeats."""
+
+import pytest
+import torch
+from test_tabular_minimax_q import gamble
+
+from deepcsrl.envs import BatchedProductEnv
+from deepcsrl.games import CONTROLLER, ENVIRONMENT, adversary_game, load_map
+from deepcsrl.learn.deep import DeepConfig, n_step_transitions
+from deepcsrl.learn.rollout import epsilon_greedy_rollout, greedy_actions, zeta_weights
+from deepcsrl.logic import translate
+from deepcsrl.product import Discounts, build_product
+
+
+def adversary_env(num_envs=64, seed=0):
+    grid = adversary_game(load_map("adversary"))
+    product = build_product(grid.game, translate("GF b & GF c & G !a"),
+                            Discounts(0.99, 0.999, 0.99999))
+    env = BatchedProductEnv(product, num_envs, max_steps=1000, seed=seed)
+    env.reset()
+    return env
+
+
+def q_of(env, seed=0):
+    """A fixed random Q-table, so that greedy actions are known at every state."""
+    generator = torch.Generator().manual_seed(seed)
+    table = torch.rand(env.num_states, env.num_actions, generator=generator)
+    return lambda states: table[states]
+
+
+def test_without_repeats_the_rollout_is_plain_epsilon_greedy_and_unchanged():
+    plays = []
+    for mu in (0.0, None):
+        env = adversary_env()
+        kwargs = {} if mu is None else {"repeat_mu": mu}
+        plays.append(epsilon_greedy_rollout(env, q_of(env), 0.3, 16, torch.float32, **kwargs))
+    assert not plays[0].repeated.any()
+    for name in ("state", "action", "next_state", "reward"):
+        assert torch.equal(getattr(plays[0], name), getattr(plays[1], name))
+
+
+def test_a_repeated_action_is_the_run_s_first_and_the_other_player_acts_greedily_meanwhile():
+    env = adversary_env(num_envs=256)
+    q = q_of(env)
+    played = epsilon_greedy_rollout(env, q, 0.3, 32, torch.float32, repeat_mu=1.5)
+    owner = env.owner[played.state]  # [T, N]
+    greedy = greedy_actions(q(played.state), env.action_mask[played.state], owner)
+    assert played.repeated.float().mean() > 0.05  # runs happen (μ = 1.5: long ones)
+    T, N = played.state.shape
+    for n in range(N):
+        moves = {CONTROLLER: [], ENVIRONMENT: []}  # each player's steps so far
+        for t in range(T):
+            who = int(owner[t, n])
+            if played.repeated[t, n]:  # the action of the same player's previous move
+                assert moves[who] and int(played.action[t, n]) == int(
+                    played.action[moves[who][-1], n])
+            moves[who].append(t)
+        for t in range(T):  # a run is open while its player's next move repeats
+            other = [u for u in range(t + 1, T) if int(owner[u, n]) != int(owner[t, n])]
+            if other and played.repeated[other[0], n]:
+                assert int(played.action[t, n]) == int(greedy[t, n])
+    # repeats stay among the available actions
+    assert env.action_mask[played.state.view(-1), played.action.view(-1)].all()
+
+
+def test_repeats_are_longer_the_smaller_mu():
+    fractions = []
+    for mu in (4.0, 1.5):
+        env = adversary_env(num_envs=256)
+        played = epsilon_greedy_rollout(env, q_of(env), 0.1, 32, torch.float32, repeat_mu=mu)
+        fractions.append(float(played.repeated.float().mean()))
+    assert fractions[0] < fractions[1]
+    weights = zeta_weights(2.0, 3)
+    assert weights.tolist() == pytest.approx([1.0, 0.25, 1 / 9])
+
+
+def test_n_step_transitions_run_on_through_the_starting_player_s_repeats_only():
+    # one play, T = 5: controller explores at 0, environment greedy at 1, controller repeats at
+    # 2, environment greedy at 3, controller explores anew at 4
+    owner = torch.tensor([[CONTROLLER], [ENVIRONMENT], [CONTROLLER], [ENVIRONMENT], [CONTROLLER]])
+    greedy = torch.tensor([[False], [True], [False], [True], [False]])
+    repeated = torch.tensor([[False], [False], [True], [False], [False]])
+    rewards = torch.tensor([[1.0], [2.0], [4.0], [8.0], [16.0]], dtype=torch.float64)
+    discounts = torch.full((5, 1), 0.5, dtype=torch.float64)
+    states = torch.tensor([[0], [1], [2], [3], [4]])
+    next_states = states + 1
+    cut = torch.zeros(5, 1, dtype=torch.bool)
+    returns, products, ends, _ = n_step_transitions(rewards, discounts, states, next_states,
+                                                    greedy, cut, repeated=repeated, owner=owner)
+    # the controller's run from step 0 goes through its repeat at 2 and the greedy reply at 3,
+    # and stops before the new exploratory move at 4
+    assert returns[0, 0] == pytest.approx(1 + 0.5 * (2 + 0.5 * (4 + 0.5 * 8)))
+    assert products[0, 0] == pytest.approx(0.5 ** 4) and ends[0, 0] == 4
+    # the environment's transition from step 1 stops before the controller's repeat
+    assert returns[1, 0] == 2.0 and ends[1, 0] == 2
+    # without repeats, the controller's transition from 0 stops before step 2 as before
+    plain, _, plain_ends, _ = n_step_transitions(rewards, discounts, states, next_states,
+                                                 greedy, cut)
+    assert plain[0, 0] == pytest.approx(1 + 0.5 * 2) and plain_ends[0, 0] == 2
+
+
+def test_mu_must_be_zero_or_above_one():
+    with pytest.raises(ValueError, match="exploration_repeat_mu"):
+        DeepConfig(exploration_repeat_mu=1.0)
+    with pytest.raises(ValueError, match="exploration_repeat_mu"):
+        DeepConfig(exploration_repeat_mu=-2.0)
+    assert DeepConfig(exploration_repeat_mu=2.0).exploration_repeat_mu == 2.0
+
+
+@pytest.mark.slow  # 7-12 s; CI runs it (.ci/run)
+def test_the_deep_learner_learns_a_tiny_game_to_its_optimum_with_repeats():
+    from deepcsrl.exact import certified_probability
+    from deepcsrl.learn.deep import DeepLearner, train_deep
+    from deepcsrl.learn.networks import one_hot_game_features, product_features
+
+    product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
+    env = BatchedProductEnv(product, 64, max_steps=20, seed=0)
+    config = DeepConfig(total_steps=64 * 4 * 400, num_envs=64, n_step=4, hidden=32,
+                        buffer_size=20000, batch_size=256, learning_starts=1000,
+                        learning_rate=3e-3, gradient_steps=8, epsilon_start=0.5,
+                        epsilon_end=0.3, exploration_repeat_mu=2.0)
+    learner = DeepLearner(env, config, product_features(env, one_hot_game_features(4)), seed=0)
+    env.reset()
+    train_deep(env, config, learner)
+    assert certified_probability(product, learner.strategy(env))[product.start] == \
+        pytest.approx(0.6)
