@@ -51,7 +51,7 @@ from deepcsrl.envs.batched import BatchedProductEnv
 from deepcsrl.games.game import CONTROLLER, ENVIRONMENT
 from deepcsrl.learn.networks import QNetwork
 from deepcsrl.learn.relabel import Relabeler
-from deepcsrl.learn.replay import Batch, ReplayBuffer
+from deepcsrl.learn.replay import Batch, ReplayBuffer, StateActionReplay, concatenate
 from deepcsrl.learn.rollout import (
     DiscountCurriculum,
     epsilon_greedy_rollout,
@@ -94,6 +94,13 @@ class DeepConfig(DiscountCurriculum):
     """Replay capacity in transitions (kept on the training device)."""
     batch_size: int = 2048
     """Transitions per gradient step."""
+    balanced_replay: float = 0.0
+    """Fraction of each minibatch drawn uniformly over the state-action pairs seen so far
+    (:class:`~deepcsrl.learn.replay.StateActionReplay`, each pair's latest ``balanced_slots``
+    transitions) instead of uniformly over the buffer: rarely visited pairs get as many updates
+    as frequent ones, as in a value-iteration sweep. 0: off."""
+    balanced_slots: int = 8
+    """Transitions kept per state-action pair for ``balanced_replay`` (memory: pairs × slots)."""
     learning_starts: int = 50_000
     """Transitions in the buffer before the first gradient step."""
     gradient_steps: int = 32
@@ -165,7 +172,9 @@ class DeepConfig(DiscountCurriculum):
     RANGES: ClassVar[dict] = {
         **{name: (1, None, "[]") for name in (
             "total_steps", "num_envs", "episode_length", "n_step", "hidden", "layers",
-            "buffer_size", "batch_size", "gradient_steps", "target_update_every")},
+            "buffer_size", "batch_size", "gradient_steps", "target_update_every",
+        "balanced_slots")},
+        "balanced_replay": (0, 1, "[]"),
         "learning_starts": (0, None, "[]"), "learning_rate": (0, None, "()"),
         "learning_rate_end": (0, None, "[]"), "target_tau": (0, 1, "(]"),
         "action_gap": (0, 1, "[)"), "action_gap_end": (0, 1, "[)"), "huber_delta": (0, None, "()"),
@@ -205,6 +214,8 @@ class DeepLearner:
                          if config.average_horizon > 0 else None)
         self.optimizer = adam(self.network.parameters(), config.learning_rate, config.fused_adam)
         self.buffer = ReplayBuffer(config.buffer_size, env.num_actions, env.device)
+        self.table = (StateActionReplay(env.num_states, env.num_actions, config.balanced_slots,
+                                        env.device) if config.balanced_replay > 0 else None)
         self.generator = torch.Generator(device=env.device)  # minibatch sampling
         self.generator.manual_seed(seed + 1)
         states = torch.arange(env.num_states, device=env.device)  # game action 0: the state's
@@ -248,6 +259,8 @@ class DeepLearner:
                  "gradient_steps": self.gradient_steps}
         if self.averaged is not None:
             saved["averaged"] = self.averaged.state_dict()
+        if self.table is not None:
+            saved["table"] = self.table.state_dict()
         return saved
 
     def load_state_dict(self, saved: dict) -> None:
@@ -258,6 +271,11 @@ class DeepLearner:
                 raise ValueError("the checkpoint has no averaged network "
                                  "(it was saved with agent.average_horizon=0)")
             self.averaged.load_state_dict(saved["averaged"])
+        if self.table is not None:
+            if "table" not in saved:
+                raise ValueError("the checkpoint has no state-action replay table "
+                                 "(it was saved with agent.balanced_replay=0)")
+            self.table.load_state_dict(saved["table"])
         self.optimizer.load_state_dict(saved["optimizer"])
         self.buffer.load_state_dict(saved["buffer"])
         self.generator.set_state(saved["generator"])
@@ -396,6 +414,7 @@ def train_deep(
     loss_fn = (nn.HuberLoss(delta=config.huber_delta) if config.loss == "huber"
                else nn.MSELoss())
     loss = torch.tensor(float("nan"))
+    balanced = round(config.balanced_replay * config.batch_size)  # of each minibatch
     while learner.env_steps < config.total_steps:
         fraction = learner.env_steps / (config.exploration_fraction * config.total_steps)
         epsilon = linear_schedule(config.epsilon_start, config.epsilon_end, fraction)
@@ -434,15 +453,21 @@ def train_deep(
                 new = {name: torch.cat([new[name], sibling[name]]) for name in new}
         with phase("store"):
             new["reward"] = new["reward"] * scale
-            buffer.add(**new, next_owner=env.owner[new["next_state"]],
-                       next_mask=env.action_mask[new["next_state"]])
+            new["next_owner"] = env.owner[new["next_state"]]
+            new["next_mask"] = env.action_mask[new["next_state"]]
+            buffer.add(**new)
+            if learner.table is not None:
+                learner.table.add(**new)
         learner.env_steps += N * T
 
         # --- learn: regress Q(s, a) on the minimax double-Q target
         if buffer.size >= config.learning_starts:
             for _ in range(config.gradient_steps):
                 with phase("sample"):
-                    batch = buffer.sample(config.batch_size, learner.generator)
+                    batch = buffer.sample(config.batch_size - balanced, learner.generator)
+                    if balanced > 0:  # a share spread evenly over the state-action pairs seen
+                        batch = concatenate(batch, learner.table.sample(balanced,
+                                                                        learner.generator))
                 with phase("targets"):
                     y = minimax_targets(batch, network, target, config.double_q,
                                         action_gap, env.action_mask, env.owner,

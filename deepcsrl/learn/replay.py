@@ -78,3 +78,73 @@ class ReplayBuffer:
         self.size, self.position = int(saved["size"]), int(saved["position"])
         for name, value in saved["storage"].items():
             self.storage[name][: self.size] = value.to(self.device)
+
+
+class StateActionReplay:
+    """The latest ``slots`` transitions of every state-action pair seen, sampled uniformly over
+    the pairs (then over their slots): a replay distribution that gives a pair visited once in a
+    million steps as many updates as the pair the greedy play visits all the time, the way a
+    value-iteration sweep updates every state. Model-free: it holds only the learner's own
+    samples.
+
+    Storage is ``[num_keys · slots]`` per field, key ``= state · A* + action``; memory grows with
+    the product (``num_keys · slots`` transitions), not with the run.
+    """
+
+    def __init__(self, num_states: int, num_actions: int, slots: int,
+                 device: torch.device) -> None:
+        if slots < 1:
+            raise ValueError(f"need slots >= 1, got {slots}")
+        self.num_actions, self.slots, self.device = num_actions, slots, device
+        keys = num_states * num_actions
+        self.storage = ReplayBuffer(keys * slots, num_actions, device).storage
+        self.writes = torch.zeros(keys, dtype=torch.int64, device=device)  # per key, ever
+        self.visited = torch.zeros(keys, dtype=torch.int64, device=device)  # keys seen, in order
+        self.size = 0  # keys seen
+
+    def add(self, **fields: torch.Tensor) -> None:
+        """Store ``n`` transitions (each field ``[n, ...]``); per key the newest ``slots`` stay."""
+        key = fields["state"] * self.num_actions + fields["action"]
+        order = torch.sort(key, stable=True).indices  # batch order kept within a key
+        sorted_key = key[order]
+        unique, counts = torch.unique_consecutive(sorted_key, return_counts=True)
+        firsts = torch.cumsum(counts, 0) - counts
+        rank = torch.arange(len(key), device=self.device) - torch.repeat_interleave(firsts, counts)
+        keep = rank >= torch.repeat_interleave(counts, counts) - self.slots  # the newest slots
+        slot = (self.writes[sorted_key] + rank) % self.slots
+        where = (sorted_key * self.slots + slot)[keep]
+        for name in ReplayBuffer.FIELDS:
+            self.storage[name][where] = fields[name][order][keep].to(self.storage[name].dtype)
+        new = unique[self.writes[unique] == 0]
+        self.visited[self.size:self.size + len(new)] = new
+        self.size += len(new)
+        self.writes[unique] += counts
+
+    def sample(self, batch_size: int, generator: torch.Generator) -> Batch:
+        """Uniform over the state-action pairs seen, then over each one's filled slots."""
+        if self.size == 0:
+            raise ValueError("cannot sample from an empty replay table")
+        pick = torch.randint(self.size, (batch_size,), generator=generator, device=self.device)
+        key = self.visited[pick]
+        filled = self.writes[key].clamp(max=self.slots)
+        u = torch.rand(batch_size, generator=generator, device=self.device)
+        slot = (u * filled).long().clamp(max=self.slots - 1)
+        where = key * self.slots + slot
+        return Batch(**{name: self.storage[name][where] for name in ReplayBuffer.FIELDS})
+
+    def state_dict(self) -> dict:
+        return {"storage": {k: v.cpu() for k, v in self.storage.items()},
+                "writes": self.writes.cpu(), "visited": self.visited[: self.size].cpu()}
+
+    def load_state_dict(self, saved: dict) -> None:
+        for name, value in saved["storage"].items():
+            self.storage[name].copy_(value.to(self.device))
+        self.writes.copy_(saved["writes"].to(self.device))
+        self.size = len(saved["visited"])
+        self.visited[: self.size] = saved["visited"].to(self.device)
+
+
+def concatenate(*batches: Batch) -> Batch:
+    """One batch of the transitions of ``batches``, in order."""
+    return Batch(**{name: torch.cat([getattr(b, name) for b in batches])
+                    for name in ReplayBuffer.FIELDS})
