@@ -4,6 +4,7 @@ only; no learner reads the model):
     python scripts/study_deep.py fit --exp adversary      # regress the network on the exact Q*
     python scripts/study_deep.py sweeps --exp adversary   # sweeps of value iteration vs certified
     python scripts/study_deep.py curriculum --exp adversary  # the same under a discount curriculum
+    python scripts/study_deep.py horizons --exp adversary # optimal strategies at shorter horizons
     python scripts/study_deep.py nstep --exp adversary    # mean n-step length of the learner's runs
     python scripts/study_deep.py expected --exp adversary # the learner's updates on exact targets
     python scripts/study_deep.py noise --exp adversary    # how precise Q must be to certify
@@ -16,7 +17,10 @@ certified probability of the greedy strategy after each count: how far one-step 
 carry values before the ranking of actions is right. ``curriculum``: the same sweeps, but the
 first ``--curriculum-sweeps`` of them under the learners' discount curriculum
 (:func:`~deepcsrl.learn.rollout.learning_discounts` with ``--shortening``), the rest under the
-product's discounts; certified under the product's. ``nstep``: the mean number of steps a
+product's discounts; certified under the product's. ``horizons``: the discounted game's optimal
+strategy when every horizon of the experiment's discounts is shortened S-fold (``--shortenings``,
+:meth:`~deepcsrl.product.Discounts.shortened`), certified: whether learning with shorter
+discounts could still end at the optimum. ``nstep``: the mean number of steps a
 transition of :func:`~deepcsrl.learn.deep.n_step_transitions` spans, with and without consistent
 loop cuts, for an untrained network at several ε and rollout shapes. ``expected``: the deep
 learner's network, Adam, Polyak target (τ = 0.05 per step) and clipping, but each minibatch
@@ -131,6 +135,15 @@ def curriculum(setup, product, counts: list[int], shortening: float, span: int) 
             factor = (1 - discounts.gamma_c) / (1 - product.discounts.gamma_c)
             print(f"{sweep:>6} sweeps (horizons shortened {factor:.3g}-fold): V at the start "
                   f"{values[product.start]:.4f}; greedy {_certified(setup, product, greedy)}")
+
+
+def horizons(setup, product, shortenings: list[float]) -> None:
+    for factor in shortenings:
+        discounts = product.discounts.shortened(factor)
+        solution = solve_discounted(product.with_discounts(discounts))
+        rounded = tuple(round(g, 9) for g in discounts.as_tuple())
+        print(f"horizons shortened {factor:g}-fold, {rounded}: optimal strategy "
+              f"{_certified(setup, product, solution.strategy)}", flush=True)
 
 
 def nstep(setup, product) -> None:
@@ -274,8 +287,8 @@ def critical(run_dir: Path, checkpoint: str) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("study", choices=("fit", "sweeps", "curriculum", "nstep", "expected",
-                                          "noise", "critical"))
+    parser.add_argument("study", choices=("fit", "sweeps", "curriculum", "horizons", "nstep",
+                                          "expected", "noise", "critical"))
     parser.add_argument("--run", type=Path, help="critical: a train run's dir")
     parser.add_argument("--checkpoint", default="checkpoint.pt", help="critical: its file")
     parser.add_argument("--exp", default="adversary")
@@ -285,6 +298,8 @@ def main() -> None:
                         help="sweeps, curriculum: counts to report")
     parser.add_argument("--shortening", type=float, default=10.0,
                         help="curriculum: horizons shortened this many times at the start")
+    parser.add_argument("--shortenings", type=float, nargs="+", default=[1, 3, 10, 30, 90],
+                        help="horizons: factors to shorten every horizon by")
     parser.add_argument("--curriculum-sweeps", type=int, default=500,
                         help="curriculum: sweeps over which the horizons grow back")
     parser.add_argument("--encoding", choices=("one_hot", "product"), default="one_hot",
@@ -308,6 +323,7 @@ def main() -> None:
      "sweeps": lambda: sweeps(setup, product, sorted(args.counts)),
      "curriculum": lambda: curriculum(setup, product, sorted(args.counts), args.shortening,
                                       args.curriculum_sweeps),
+     "horizons": lambda: horizons(setup, product, args.shortenings),
      "nstep": lambda: nstep(setup, product),
      "noise": lambda: noise(setup, product),
      "expected": lambda: expected(setup, product, args.steps, args.sampled,
