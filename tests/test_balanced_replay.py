@@ -6,6 +6,7 @@ import copy
 
 import pytest
 import torch
+from test_deep_minimax_q import certified_after_learning_the_tiny_game
 from test_replay_buffer import transitions
 from test_tabular_minimax_q import gamble
 
@@ -94,16 +95,4 @@ def test_the_option_is_checked():
 
 @pytest.mark.slow  # ~8 s; CI runs it (.ci/run)
 def test_the_deep_learner_learns_a_tiny_game_to_its_optimum_with_balanced_replay():
-    from deepcsrl.exact import certified_probability
-
-    product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
-    env = BatchedProductEnv(product, 64, max_steps=20, seed=0)
-    config = DeepConfig(total_steps=64 * 4 * 400, num_envs=64, n_step=4, hidden=32,
-                        buffer_size=20000, batch_size=256, learning_starts=1000,
-                        learning_rate=3e-3, gradient_steps=8, epsilon_start=0.5,
-                        epsilon_end=0.3, balanced_replay=0.5)
-    deep = DeepLearner(env, config, product_features(env, one_hot_game_features(4)), seed=0)
-    env.reset()
-    train_deep(env, config, deep)
-    assert certified_probability(product, deep.strategy(env))[product.start] == \
-        pytest.approx(0.6)
+    assert certified_after_learning_the_tiny_game(balanced_replay=0.5) == pytest.approx(0.6)

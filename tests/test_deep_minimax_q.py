@@ -167,6 +167,22 @@ def test_bad_configs_are_refused():
         DeepConfig(n_step=0)
 
 
+def certified_after_learning_the_tiny_game(**options) -> float:
+    """Deep minimax-Q on the tiny gamble game (64 plays × 4 steps × 400 iterations) with
+    ``options`` on top of small sizes: the FINAL greedy strategy's certified probability at the
+    start (the optimum is 0.6)."""
+    product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
+    env = BatchedProductEnv(product, 64, max_steps=20, seed=0)
+    config = DeepConfig(**{**dict(total_steps=64 * 4 * 400, num_envs=64, n_step=4, hidden=32,
+                                  buffer_size=20000, batch_size=256, learning_starts=1000,
+                                  learning_rate=3e-3, gradient_steps=8, epsilon_start=0.5,
+                                  epsilon_end=0.3), **options})
+    learner = DeepLearner(env, config, product_features(env, one_hot_game_features(4)), seed=0)
+    env.reset()
+    train_deep(env, config, learner)
+    return float(certified_probability(product, learner.strategy(env))[product.start])
+
+
 @pytest.mark.parametrize("n_step, relabel, action_gap", [
     (1, False, 0.0),
     pytest.param(4, True, 0.9, marks=pytest.mark.slow),  # 16 s; CI runs it (.ci/run)

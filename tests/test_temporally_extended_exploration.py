@@ -3,7 +3,7 @@ rollout, and deep n-step transitions that run on through a player's own repeats.
 
 import pytest
 import torch
-from test_tabular_minimax_q import gamble
+from test_deep_minimax_q import certified_after_learning_the_tiny_game
 
 from deepcsrl.envs import BatchedProductEnv
 from deepcsrl.games import CONTROLLER, ENVIRONMENT, adversary_game, load_map
@@ -110,18 +110,4 @@ def test_mu_must_be_zero_or_above_one():
 
 @pytest.mark.slow  # 7-12 s; CI runs it (.ci/run)
 def test_the_deep_learner_learns_a_tiny_game_to_its_optimum_with_repeats():
-    from deepcsrl.exact import certified_probability
-    from deepcsrl.learn.deep import DeepLearner, train_deep
-    from deepcsrl.learn.networks import one_hot_game_features, product_features
-
-    product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
-    env = BatchedProductEnv(product, 64, max_steps=20, seed=0)
-    config = DeepConfig(total_steps=64 * 4 * 400, num_envs=64, n_step=4, hidden=32,
-                        buffer_size=20000, batch_size=256, learning_starts=1000,
-                        learning_rate=3e-3, gradient_steps=8, epsilon_start=0.5,
-                        epsilon_end=0.3, exploration_repeat_mu=2.0)
-    learner = DeepLearner(env, config, product_features(env, one_hot_game_features(4)), seed=0)
-    env.reset()
-    train_deep(env, config, learner)
-    assert certified_probability(product, learner.strategy(env))[product.start] == \
-        pytest.approx(0.6)
+    assert certified_after_learning_the_tiny_game(exploration_repeat_mu=2.0) == pytest.approx(0.6)
