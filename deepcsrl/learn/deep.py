@@ -173,7 +173,7 @@ class DeepConfig(DiscountCurriculum):
         **{name: (1, None, "[]") for name in (
             "total_steps", "num_envs", "episode_length", "n_step", "hidden", "layers",
             "buffer_size", "batch_size", "gradient_steps", "target_update_every",
-        "balanced_slots")},
+            "balanced_slots")},
         "balanced_replay": (0, 1, "[]"),
         "learning_starts": (0, None, "[]"), "learning_rate": (0, None, "()"),
         "learning_rate_end": (0, None, "[]"), "target_tau": (0, 1, "(]"),

@@ -161,9 +161,9 @@ def epsilon_greedy_rollout(env: BatchedProductEnv, q_values: Callable[[torch.Ten
     """
     N, device = env.num_envs, env.device
     columns: dict[str, list[torch.Tensor]] = {name: [] for name in Rollout.__dataclass_fields__}
-    plays = torch.arange(N, device=device)
     repeating = repeat_mu > 0
     if repeating:
+        plays = torch.arange(N, device=device)
         lengths = zeta_weights(repeat_mu, steps).to(device=device, dtype=dtype)
         run_action = torch.zeros(N, dtype=torch.int64, device=device)
         run_owner = torch.zeros(N, dtype=torch.int64, device=device)
