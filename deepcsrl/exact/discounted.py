@@ -57,6 +57,42 @@ def q_values(product: ProductGame, values: np.ndarray) -> np.ndarray:
     return np.where(product.action_mask, reward + discount * expected, np.nan)
 
 
+class _Bellman:
+    """The game's one-step look-ahead with its arrays laid out once, for repeated use.
+
+    ``q(values)`` equals :func:`q_values` (up to round-off in the sum over successors): the
+    expectation over successors is one sparse product with ``expected [P·A*, P]`` instead of a
+    gather of ``[P, A*, K]`` values, about three times faster on large products.
+    """
+
+    def __init__(self, product: ProductGame) -> None:
+        P, A, K = product.successors.shape
+        used = (product.probabilities > 0) & product.action_mask[:, :, None]
+        pair = np.broadcast_to(np.arange(P * A).reshape(P, A, 1), (P, A, K))
+        self.expected = csr_matrix((product.probabilities[used],
+                                    (pair[used], product.successors[used])), shape=(P * A, P))
+        states, actions = np.arange(P)[:, None], np.arange(A)[None, :]
+        self.reward, self.discount = product.reward_discount(states, actions)
+        self.mask = product.action_mask
+        self.controller = product.owner == CONTROLLER
+        self.shape = (P, A)
+
+    def q(self, values: np.ndarray) -> np.ndarray:
+        """``float64 [P, A*]``, ``nan`` where unavailable."""
+        expected = (self.expected @ values).reshape(self.shape)
+        return np.where(self.mask, self.reward + self.discount * expected, np.nan)
+
+    def best(self, q: np.ndarray) -> np.ndarray:
+        """``[P]``: max over available actions at controller states, min at the environment's."""
+        return np.where(self.controller, np.where(self.mask, q, -np.inf).max(axis=1),
+                        np.where(self.mask, q, np.inf).min(axis=1))
+
+    def greedy(self, q: np.ndarray) -> np.ndarray:
+        """``int64 [P]``: an action achieving :meth:`best` at each state."""
+        return np.where(self.controller, np.where(self.mask, q, -np.inf).argmax(axis=1),
+                        np.where(self.mask, q, np.inf).argmin(axis=1))
+
+
 def evaluate_strategy(product: ProductGame, strategy: np.ndarray,
                       guess: np.ndarray | None = None) -> np.ndarray:
     """Discounted value of both players following ``strategy [P]`` (one action per state);
@@ -73,22 +109,24 @@ def evaluate_strategy(product: ProductGame, strategy: np.ndarray,
     return linear.solve_chain(matrix, reward, guess)
 
 
-def _backup(product: ProductGame, q: np.ndarray, controller: np.ndarray) -> np.ndarray:
-    """Max over available actions at controller states, min at environment states."""
-    return np.where(controller, np.where(product.action_mask, q, -np.inf).max(axis=1),
-                    np.where(product.action_mask, q, np.inf).min(axis=1))
-
-
-def _greedy(product: ProductGame, q: np.ndarray, controller: np.ndarray) -> np.ndarray:
-    best_max = np.where(product.action_mask, q, -np.inf).argmax(axis=1)
-    best_min = np.where(product.action_mask, q, np.inf).argmin(axis=1)
-    return np.where(controller, best_max, best_min)
+LOOKAHEAD = 10
+"""Bellman steps an improvement step of :func:`solve_discounted` looks ahead (1: Hoffman–Karp's
+one-step switches). N = 10: 18 linear solves instead of 55; N = 20: see the README."""
 
 
 def solve_discounted(product: ProductGame, tolerance: float = 1e-11, warm_sweeps: int = 100,
                      max_iterations: int = 10_000,
-                     initial_strategy: np.ndarray | None = None) -> DiscountedSolution:
+                     initial_strategy: np.ndarray | None = None,
+                     lookahead: int = LOOKAHEAD) -> DiscountedSolution:
     """Values and optimal strategies of the discounted game by strategy iteration.
+
+    Each improvement step switches to the strategy greedy with respect to ``lookahead - 1``
+    Bellman sweeps of the evaluated values (the environment's sweeps with the controller's
+    strategy fixed), not to the one-step greedy one: multi-step greedy improvement (Efroni et al.,
+    ICML 2018) is monotone like the one-step switch — the sweeps move the values towards the
+    improved strategy's — and carries an improvement several steps across the product per
+    linear solve. Where it finds no switch, the one-step switch is taken. Optimality is decided as
+    in Hoffman–Karp: by the one-step test at exactly evaluated values, so the result is the same.
 
     Args:
         tolerance: an action replaces the current one only if it is better by more than this
@@ -96,17 +134,19 @@ def solve_discounted(product: ProductGame, tolerance: float = 1e-11, warm_sweeps
         warm_sweeps: value-iteration sweeps whose greedy strategies start the iteration.
         initial_strategy: start from these strategies instead (e.g. the solution at other
             discounts); ``warm_sweeps`` is then ignored.
+        lookahead: Bellman steps an improvement looks ahead, ≥ 1 (1: one-step switches).
     """
+    if lookahead < 1:
+        raise ValueError(f"lookahead must be at least 1, got {lookahead}")
     started = time.perf_counter()
+    bellman = _Bellman(product)
     P = product.num_states
-    rows = np.arange(P)
-    controller = product.owner == CONTROLLER
     if initial_strategy is not None:
         strategy = np.asarray(initial_strategy, dtype=np.int64).copy()
         values = None
     else:
         values = value_iteration(product, warm_sweeps)
-        strategy = _greedy(product, q_values(product, values), controller)
+        strategy = bellman.greedy(bellman.q(values))
     solves = 0
     while True:
         # environment: policy iteration for its best response to the controller's strategy
@@ -115,32 +155,66 @@ def solve_discounted(product: ProductGame, tolerance: float = 1e-11, warm_sweeps
                 raise SolverError(f"strategy iteration did not converge in {solves} solves")
             values = evaluate_strategy(product, strategy, guess=values)
             solves += 1
-            q = q_values(product, values)
-            current = q[rows, strategy]
-            best = np.where(product.action_mask, q, np.inf).min(axis=1)
-            switch = ~controller & (best < current - tolerance)
-            if not switch.any():
+            q = bellman.q(values)
+            better = _improvable(bellman, q, strategy, tolerance, controller_moves=False)
+            if not better.any():
                 break
-            strategy = np.where(switch, _greedy(product, q, controller), strategy)
-        best = np.where(product.action_mask, q, -np.inf).max(axis=1)
-        switch = controller & (best > current + tolerance)
-        if not switch.any():
+            strategy = _improve(bellman, values, q, strategy, better, tolerance, lookahead,
+                                controller_moves=False)
+        better = _improvable(bellman, q, strategy, tolerance, controller_moves=True)
+        if not better.any():
             break
         if time.perf_counter() - started > PROGRESS_AFTER_S:  # a long solve says where it is
             log.info("discounted solve of %s states: %d linear solves, %d controller states "
-                     "switch, %.0f s", f"{P:,}", solves, int(switch.sum()),
+                     "switch, %.0f s", f"{P:,}", solves, int(better.sum()),
                      time.perf_counter() - started)
-        strategy = np.where(switch, _greedy(product, q, controller), strategy)
-    residual = float(np.abs(_backup(product, q, controller) - values).max())
+        strategy = _improve(bellman, values, q, strategy, better, tolerance, lookahead,
+                            controller_moves=True)
+    residual = float(np.abs(bellman.best(q) - values).max())
     return DiscountedSolution(values=values, q_values=q, strategy=strategy, iterations=solves,
                               residual=residual, seconds=time.perf_counter() - started)
+
+
+def _improvable(bellman: _Bellman, q: np.ndarray, strategy: np.ndarray, tolerance: float,
+                controller_moves: bool) -> np.ndarray:
+    """``bool [P]``: the moving player's states where some action beats ``strategy`` by more
+    than ``tolerance`` under ``q``."""
+    current = q[np.arange(len(strategy)), strategy]
+    if controller_moves:
+        return bellman.controller & (np.where(bellman.mask, q, -np.inf).max(axis=1)
+                                     > current + tolerance)
+    return ~bellman.controller & (np.where(bellman.mask, q, np.inf).min(axis=1)
+                                  < current - tolerance)
+
+
+def _improve(bellman: _Bellman, values: np.ndarray, q: np.ndarray, strategy: np.ndarray,
+             one_step: np.ndarray, tolerance: float, lookahead: int,
+             controller_moves: bool) -> np.ndarray:
+    """The moving player's improved strategy: greedy after ``lookahead - 1`` sweeps from the
+    evaluated ``values`` (the other player's moves: the game's operator when the controller
+    improves — the environment answers best — and ``strategy`` fixed when the environment does),
+    switching only where that beats ``strategy`` by more than ``tolerance``; the one-step
+    switches ``one_step`` (under ``q``) where the sweeps find none."""
+    rows = np.arange(len(strategy))
+    if lookahead > 1:
+        ahead = values
+        for _ in range(lookahead - 1):
+            swept = bellman.q(ahead)
+            ahead = bellman.best(swept)
+            if not controller_moves:  # the controller keeps its strategy
+                ahead = np.where(bellman.controller, swept[rows, strategy], ahead)
+        swept = bellman.q(ahead)
+        better = _improvable(bellman, swept, strategy, tolerance, controller_moves)
+        if better.any():
+            return np.where(better, bellman.greedy(swept), strategy)
+    return np.where(one_step, bellman.greedy(q), strategy)
 
 
 def value_iteration(product: ProductGame, sweeps: int,
                     values: np.ndarray | None = None) -> np.ndarray:
     """``sweeps`` Shapley (value-iteration) sweeps from ``values`` (default 0); returns V."""
-    controller = product.owner == CONTROLLER
+    bellman = _Bellman(product)
     values = np.zeros(product.num_states) if values is None else values.copy()
     for _ in range(sweeps):
-        values = _backup(product, q_values(product, values), controller)
+        values = bellman.best(bellman.q(values))
     return values

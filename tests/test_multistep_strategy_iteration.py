@@ -1,0 +1,64 @@
+"""Strategy iteration whose improvement steps look several Bellman steps ahead
+(``solve_discounted(lookahead=h)``) solves the same discounted game as Hoffman–Karp's one-step
+switches (``lookahead=1``): the same values at every state, strategies that are optimal for both
+players, on random games with two-pair formulas (ε-switches, dummies) and on both case studies —
+in fewer linear solves where improvements must travel across the product."""
+
+import numpy as np
+import pytest
+from case_studies import case_study
+from random_games import random_game
+
+from deepcsrl.exact import evaluate_strategy, q_values, solve_discounted
+from deepcsrl.exact.discounted import LOOKAHEAD
+from deepcsrl.games import CONTROLLER
+from deepcsrl.logic import translate
+from deepcsrl.product import Discounts, build_product
+
+FORMULAS = ["GF p & FG !q", "(GF p & FG q) | (FG p & GF q)", "F G p | G F q"]
+
+
+def assert_optimal(product, solution, atol=1e-10):
+    """Both players' strategies achieve the best one-step look-ahead of the values, and the
+    values are those of the strategies."""
+    q = q_values(product, solution.values)
+    chosen = q[np.arange(product.num_states), solution.strategy]
+    controller = product.owner == CONTROLLER
+    best_max = np.where(product.action_mask, q, -np.inf).max(axis=1)
+    best_min = np.where(product.action_mask, q, np.inf).min(axis=1)
+    np.testing.assert_allclose(chosen[controller], best_max[controller], atol=atol)
+    np.testing.assert_allclose(chosen[~controller], best_min[~controller], atol=atol)
+    np.testing.assert_allclose(evaluate_strategy(product, solution.strategy), solution.values,
+                               atol=atol)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_lookahead_gives_hoffman_karps_values_on_random_games(seed):
+    rng = np.random.default_rng(seed)
+    game = random_game(rng)
+    formula = FORMULAS[seed % len(FORMULAS)]
+    product = build_product(game, translate(formula), Discounts(0.9, 0.99, 0.999))
+    one_step = solve_discounted(product, lookahead=1)
+    for lookahead in (2, LOOKAHEAD, 50):
+        ahead = solve_discounted(product, lookahead=lookahead)
+        np.testing.assert_allclose(ahead.values, one_step.values, atol=1e-10)
+        assert_optimal(product, ahead)
+
+
+@pytest.mark.parametrize("case", ["robust", "adversary"])
+def test_lookahead_solves_the_case_studies_in_fewer_linear_solves(case):
+    game, formula = case_study(case)
+    product = build_product(game, translate(formula))  # the paper's discounts
+    one_step = solve_discounted(product, lookahead=1)
+    ahead = solve_discounted(product)
+    np.testing.assert_allclose(ahead.values, one_step.values, atol=1e-10)
+    assert_optimal(product, ahead)
+    assert ahead.iterations <= one_step.iterations
+    if case == "adversary":  # 28 → 20 when this was written (N = 10: 55 → 18)
+        assert ahead.iterations < one_step.iterations
+
+
+def test_a_lookahead_below_one_is_refused():
+    game, formula = case_study("robust")
+    with pytest.raises(ValueError, match="lookahead must be at least 1"):
+        solve_discounted(build_product(game, translate(formula)), lookahead=0)
