@@ -203,7 +203,10 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
     products: BiCGSTAB diverges on the nearly singular system). When an evaluation fails so,
     the iteration goes back to the last strategy it could evaluate and from then on switches
     only on gains above ``coarse_tolerance`` (logged). Results are unchanged wherever the
-    strict iteration succeeds.
+    strict iteration succeeds. After such a back-off the values are a strategy's, hence never
+    above the maximum, but they can be below it by far more than ``coarse_tolerance``: gains
+    under it add up along long paths (N = 20, session 11: 3.6e-4 below at 286,856 states after a
+    warm start that backed off), and the warning says so.
 
     Returns:
         ``(values [n], strategy [n])``.
@@ -223,7 +226,8 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
             if solved is None or tolerance >= coarse_tolerance:
                 raise
             log.warning("max_reachability: %s after switches on gains of %.0e; back to the last "
-                        "strategy evaluated, switching only on gains above %.0e", failure,
+                        "strategy evaluated, switching only on gains above %.0e (the values may "
+                        "then fall short of the maximum by more than that)", failure,
                         tolerance, coarse_tolerance)
             (strategy, values), tolerance = solved, coarse_tolerance
         q = (mdp.probabilities * values[mdp.successors]).sum(axis=2)
