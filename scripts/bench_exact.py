@@ -3,12 +3,15 @@
     python scripts/bench_exact.py                 # robust, adversary, adversary family N = 10, 20
     python scripts/bench_exact.py --sizes 10 25   # other family sizes (25: above a million states)
     python scripts/bench_exact.py --backend native   # maximal reachability without Storm
+    python scripts/bench_exact.py --compare-lookahead 1 10 --sizes 10 20  # strategy iteration only
 
 Prints, per case: game/product sizes, seconds to build the product, to solve the discounted game
 and certify the bounds (all discount attempts), the optimum at the start, the largest bound gap,
 the peak resident memory so far, and the time as a ratio to the robust case run first in this
-process. ``--backend`` is ``exact.backend`` (default auto: Storm when stormpy is installed). Not a
-test: the figures depend on the machine.
+process. ``--backend`` is ``exact.backend`` (default auto: Storm when stormpy is installed).
+``--compare-lookahead H1 H2 ...`` times only the discounted game's strategy iteration at the
+paper's discounts with each look-ahead (``solve_discounted(lookahead=H)``), as a ratio to the
+first, and checks that the values agree. Not a test: the figures depend on the machine.
 """
 
 from __future__ import annotations
@@ -17,7 +20,9 @@ import argparse
 import resource
 import time
 
-from deepcsrl.exact import optimum_bounds
+import numpy as np
+
+from deepcsrl.exact import optimum_bounds, solve_discounted
 from deepcsrl.exact.mdp import BACKENDS
 from deepcsrl.games import adversary_family_map, adversary_game, load_map, robust_game
 from deepcsrl.logic import translate
@@ -44,7 +49,12 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="*", default=[10, 20])
     parser.add_argument("--backend", default="auto", choices=BACKENDS,
                         help="how maximal reachability is solved (exact.backend)")
+    parser.add_argument("--compare-lookahead", type=int, nargs="+", metavar="H",
+                        help="time strategy iteration alone with each look-ahead instead")
     args = parser.parse_args()
+    if args.compare_lookahead:
+        compare_lookahead(args.sizes, args.compare_lookahead)
+        return
     baseline = None
     print(f"{'case':<16} {'game':>8} {'product':>9} {'build s':>8} {'solve s':>8} "
           f"{'ratio':>7} {'optimum at start':>22} {'max gap':>9} {'peak GiB':>8}")
@@ -68,6 +78,22 @@ def main() -> None:
                   f"{attempt.solution.iterations} linear solves, {attempt.seconds:.2f} s, "
                   f"gap {attempt.gap:.1e}", flush=True)
         del product, bounds
+
+
+def compare_lookahead(sizes, lookaheads) -> None:
+    """Strategy iteration alone, per case and look-ahead: linear solves, seconds, ratio."""
+    print(f"{'case':<16} {'product':>9} {'lookahead':>9} {'solves':>7} {'seconds':>8} "
+          f"{'ratio':>7} {'max |ΔV|':>9}")
+    for name, make_game, formula in cases(sizes):
+        product = build_product(make_game().game, translate(formula))
+        first = None
+        for lookahead in lookaheads:
+            solution = solve_discounted(product, lookahead=lookahead)
+            first = first or solution
+            print(f"{name:<16} {product.num_states:>9} {lookahead:>9} {solution.iterations:>7} "
+                  f"{solution.seconds:>8.2f} {solution.seconds / first.seconds:>7.2f} "
+                  f"{np.abs(solution.values - first.values).max():>9.1e}", flush=True)
+        del product
 
 
 if __name__ == "__main__":
