@@ -52,19 +52,14 @@ class DiscountedSolution:
 
 def q_values(product: ProductGame, values: np.ndarray) -> np.ndarray:
     """``float64 [P, A*]`` one-step look-ahead of ``values`` (``nan`` where unavailable)."""
-    expected = (product.probabilities * values[product.successors]).sum(axis=2)
-    states = np.arange(product.num_states)[:, None]
-    actions = np.arange(product.num_actions)[None, :]
-    reward, discount = product.reward_discount(states, actions)
-    return np.where(product.action_mask, reward + discount * expected, np.nan)
+    return _Bellman(product).q(values)
 
 
 class _Bellman:
     """The game's one-step look-ahead with its arrays laid out once, for repeated use.
 
-    ``q(values)`` equals :func:`q_values` (up to round-off in the sum over successors): the
-    expectation over successors is one sparse product with ``expected [P·A*, P]`` instead of a
-    gather of ``[P, A*, K]`` values (4.3× faster at N = 10).
+    The expectation over successors is one sparse product with ``expected [P·A*, P]``: 4.3×
+    faster at N = 10 than a gather of ``[P, A*, K]`` values, once the matrix is built.
     """
 
     def __init__(self, product: ProductGame) -> None:
