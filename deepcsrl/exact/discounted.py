@@ -142,7 +142,7 @@ def solve_discounted(product: ProductGame, tolerance: float = 1e-11, warm_sweeps
         strategy = np.asarray(initial_strategy, dtype=np.int64).copy()
         values = None
     else:
-        values = value_iteration(product, warm_sweeps)
+        values = _sweep(bellman, np.zeros(P), warm_sweeps)
         strategy = bellman.greedy(bellman.q(values))
     solves = 0
     while True:
@@ -210,8 +210,12 @@ def _improve(bellman: _Bellman, values: np.ndarray, q: np.ndarray, strategy: np.
 def value_iteration(product: ProductGame, sweeps: int,
                     values: np.ndarray | None = None) -> np.ndarray:
     """``sweeps`` Shapley (value-iteration) sweeps from ``values`` (default 0); returns V."""
-    bellman = _Bellman(product)
-    values = np.zeros(product.num_states) if values is None else values.copy()
+    values = np.zeros(product.num_states) if values is None else values
+    return _sweep(_Bellman(product), values, sweeps)
+
+
+def _sweep(bellman: _Bellman, values: np.ndarray, sweeps: int) -> np.ndarray:
+    """``sweeps`` applications of the game's Bellman operator to ``values`` (not modified)."""
     for _ in range(sweeps):
         values = bellman.best(bellman.q(values))
     return values
