@@ -156,6 +156,13 @@ class ProductGame:
     def is_dummy(self) -> np.ndarray:
         return self.copy >= self.num_pairs
 
+    @property
+    def is_dead(self) -> np.ndarray:
+        """``bool [P]``: the DRA state is dead (:meth:`RabinAutomaton.dead_states`), so the
+        state is worth exactly 0 — discounted and satisfaction alike — whatever both players
+        do; known from the automaton alone."""
+        return self.automaton.dead_states()[self.dra_state]
+
     # indices -----------------------------------------------------------------------------------
     def encode(self, game_state, dra_state, copy=0) -> np.ndarray | int:
         """Compact index of ``(s, q, c)``; ``-1`` where that state is not kept. Vectorized."""
@@ -204,7 +211,8 @@ class ProductGame:
         dummies = ", with dummies" if self.num_pairs > 1 else ""
         return (f"{self.num_states} product states ({self.game.num_states} game states × "
                 f"{self.automaton.num_states} DRA states × {self.num_pairs} copies, reachable "
-                f"part{dummies}), {self.num_actions} actions")
+                f"part{dummies}), {self.num_actions} actions, {int(self.is_dead.sum())} dead "
+                "(worth 0 whatever is played)")
 
 
 def game_letters(game: StochasticGame, automaton: RabinAutomaton) -> np.ndarray:

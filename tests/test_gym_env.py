@@ -50,3 +50,18 @@ def test_random_starts_and_reproducibility(product):
     seen = {env.reset()[1]["product_state"] for _ in range(50)}
     assert len(seen) > 10 and not product.is_dummy[list(seen)].any()
     assert np.all(env.reset(seed=3, options={"random_start": False})[0]["state"][3] == 0)
+
+
+def test_terminates_where_the_automaton_can_never_accept_again(product):
+    env = ProductGameEnv(product=product, terminate_dead=True, max_steps=10_000)
+    check_env(env, skip_render_check=True)
+    ends = 0
+    for episode in range(20):
+        env.reset(seed=episode)
+        terminated = truncated = False
+        while not (terminated or truncated):
+            mask = env.action_masks()
+            _, _, terminated, truncated, info = env.step(int(np.flatnonzero(mask)[0]))
+        assert terminated == bool(product.is_dead[info["product_state"]])
+        ends += terminated
+    assert ends > 0  # the adversary catches the robot that always plays its first action

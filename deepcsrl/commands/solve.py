@@ -53,7 +53,8 @@ def solve(cfg: DictConfig, out_dir: str | Path) -> dict:
                            for c in setup.translation.candidates],
         },
         "game": {"states": setup.game.num_states},
-        "product": {"states": product.num_states, "actions": product.num_actions},
+        "product": {"states": product.num_states, "actions": product.num_actions,
+                    "dead_states": int(product.is_dead.sum())},
         "seconds": time.perf_counter() - started,
         "seconds_build": built - started,
         "discounts": dict(zip(("gamma_c", "gamma_b", "gamma"), setup.discounts.as_tuple())),
@@ -102,7 +103,8 @@ def describe_solution(summary: dict) -> str:
             f"{c['name']} {c['states']}x{c['pairs']}" if c["states"] else f"{c['name']} failed"
             for c in s["automaton"]["candidates"]) + ")",
         f"game         {s['game']['states']} states",
-        f"product      {s['product']['states']} states, {s['product']['actions']} actions",
+        f"product      {s['product']['states']} states, {s['product']['actions']} actions, "
+        f"{s['product']['dead_states']} dead (their DRA state never accepts again: worth 0)",
     ]
     for a in s["attempts"]:
         lines.append(f"discounts    (γ_C, γ_B, γ) = {tuple(a['discounts'])}: "

@@ -7,7 +7,12 @@ come from the automaton, which is known; the transition probabilities stay insid
 
 Everything is a tensor gather on precomputed tables; there is no Python loop per play or per step.
 Episodes are truncated after ``max_steps`` steps and reset automatically inside :meth:`step`; a
-truncation is not a terminal state (learners bootstrap from ``next_state``).
+truncation is not a terminal state (learners bootstrap from ``next_state``). With
+``restart_dead`` a play also ends (``terminated``) when it enters a dead state — one whose DRA
+state can never earn reward or accept again (:meth:`RabinAutomaton.dead_states`), so it is worth
+exactly 0 — and restarts: without it most steps of the case studies' plays are spent in the
+rejecting sink of ``G !a`` (adversary: 72% of the steps of the optimal strategy played with 5%
+exploration).
 """
 
 from __future__ import annotations
@@ -28,13 +33,17 @@ class Step:
         next_state: the sampled successor of each play (bootstrap from it, even when truncated).
         reward, discount: of the step just taken (float64; ε-switches: 0 and 1).
         truncated: the episode hit ``max_steps``; ``state`` then is a fresh start.
-        state: where each play continues: ``next_state``, or the reset state where truncated.
+        terminated: ``next_state`` is dead and the env restarts dead plays (``restart_dead``):
+            ``state`` is a fresh start; the value of ``next_state`` is 0 (bootstrap 0).
+        state: where each play continues: ``next_state``, or the reset state where truncated
+            or terminated.
     """
 
     next_state: torch.Tensor
     reward: torch.Tensor
     discount: torch.Tensor
     truncated: torch.Tensor
+    terminated: torch.Tensor
     state: torch.Tensor
 
 
@@ -48,11 +57,13 @@ class BatchedProductEnv:
         random_start: start episodes in uniformly random product states that are not ε-dummies
             (the paper starts in random states); otherwise at the product's start state.
         seed: seeds the sampling generator (same seed, same plays on one device).
+        restart_dead: end a play when it enters a dead state (:attr:`dead`; ``terminated``)
+            and restart it; random starts then avoid dead states (unless every state is dead).
     """
 
     def __init__(self, product: ProductGame, num_envs: int, max_steps: int = 1000,
                  random_start: bool = True, device: str | torch.device = "cpu",
-                 seed: int | None = None) -> None:
+                 seed: int | None = None, restart_dead: bool = False) -> None:
         if num_envs < 1 or max_steps < 1:
             raise ValueError(f"need num_envs >= 1 and max_steps >= 1, got {num_envs}, {max_steps}")
         self.device = torch.device(device)
@@ -91,7 +102,13 @@ class BatchedProductEnv:
         self.automaton_step = tensor(product.next_dra_state, torch.int64)  # [S, Q]
         s, q, c = np.meshgrid(np.arange(S), np.arange(Q), np.arange(C), indexing="ij")
         self.product_index = tensor(product.encode(s, q, c), torch.int64)  # [S, Q, C]
-        self._starts = tensor(np.flatnonzero(~product.is_dummy), torch.int64)
+        # states worth exactly 0 whatever is played: known from the automaton alone
+        self.dead = tensor(product.is_dead, torch.bool)  # [P]
+        startable = ~product.is_dummy & ~product.is_dead
+        self.restart_dead = bool(restart_dead)
+        if not (self.restart_dead and startable.any()):
+            startable = ~product.is_dummy
+        self._starts = tensor(np.flatnonzero(startable), torch.int64)
         self._fixed_start = int(product.start)
         self.generator = torch.Generator(device=self.device)
         if seed is not None:
@@ -152,8 +169,10 @@ class BatchedProductEnv:
         reward, discount = self._reward[state, actions], self._discount[state, actions]
         self.elapsed += 1
         truncated = self.elapsed >= self.max_steps
-        # fresh starts are drawn for every play and used where truncated: no host sync
-        continuing = torch.where(truncated, self._start_states(self.num_envs), next_state)
-        self.elapsed = torch.where(truncated, 0, self.elapsed)
+        terminated = self.dead[next_state] & self.restart_dead
+        ended = truncated | terminated
+        # fresh starts are drawn for every play and used where ended: no host sync
+        continuing = torch.where(ended, self._start_states(self.num_envs), next_state)
+        self.elapsed = torch.where(ended, 0, self.elapsed)
         self.state = continuing
-        return Step(next_state, reward, discount, truncated, continuing)
+        return Step(next_state, reward, discount, truncated, terminated, continuing)

@@ -4,7 +4,10 @@ Observation: ``{"state": [game state, DRA state, copy, whose turn], "action_mask
 (``whose turn``: 0 controller, 1 environment). The agent chooses for *both* players: at
 environment states it plays the adversary (a minimax learner needs both sides). Reward is the
 product's ``1 - γ_B`` on B states; the step's discount is in ``info["discount"]``. The game is
-infinite: ``terminated`` is always False and episodes are truncated after ``max_steps``.
+infinite: episodes are truncated after ``max_steps``, and ``terminated`` is False unless
+``terminate_dead=True``: then a play ends when it enters a dead state, whose DRA state can never
+accept again (:meth:`~deepcsrl.logic.RabinAutomaton.dead_states`; worth exactly 0 whatever is
+played, so an agent need not learn it).
 
 An unavailable action is replaced by the state's first available one and flagged in
 ``info["invalid_action"]`` (Gymnasium's checker samples actions without masks).
@@ -36,7 +39,7 @@ class ProductGameEnv(gym.Env):
     def __init__(self, product: ProductGame | None = None, game: StochasticGame | None = None,
                  formula: str | None = None, discounts: Discounts | None = None,
                  max_steps: int = 1000, random_start: bool = False,
-                 render_mode: str | None = None) -> None:
+                 render_mode: str | None = None, terminate_dead: bool = False) -> None:
         if product is None:
             if game is None or formula is None:
                 raise ValueError("ProductGameEnv needs product=..., or game=... and formula=...")
@@ -45,6 +48,8 @@ class ProductGameEnv(gym.Env):
             product = build_product(game, translate(formula), discounts)
         self.product = product
         self.max_steps, self.random_start, self.render_mode = max_steps, random_start, render_mode
+        self.terminate_dead = terminate_dead
+        self._dead = product.is_dead
         p = product
         self.observation_space = spaces.Dict({
             "state": spaces.MultiDiscrete([p.game.num_states, p.automaton.num_states,
@@ -74,9 +79,10 @@ class ProductGameEnv(gym.Env):
         if invalid:
             action = int(np.flatnonzero(self.product.action_mask[self._play.state])[0])
         reward, discount = self._play.step(action, self.np_random)
-        truncated = self._play.elapsed >= self.max_steps
+        terminated = self.terminate_dead and bool(self._dead[self._play.state])
+        truncated = not terminated and self._play.elapsed >= self.max_steps
         info = self._info(discount=discount, invalid_action=invalid)
-        return self._observation(), reward, False, truncated, info
+        return self._observation(), reward, terminated, truncated, info
 
     def action_masks(self) -> np.ndarray:
         """The current state's available actions, ``bool [A*]`` (sb3-contrib's MaskablePPO

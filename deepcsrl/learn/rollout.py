@@ -122,8 +122,10 @@ class Rollout:
     """``T`` steps of ``N`` plays; every field has shape ``[T, N]``.
 
     ``next_state`` is the true successor, also where the episode was truncated after the step
-    (``truncated``); ``greedy`` says whether the action taken was the greedy one; ``repeated``
-    whether it continued its player's exploratory run (εz-greedy; all False without it).
+    (``truncated``) or ended in a dead state (``terminated``, see ``restart_dead`` of
+    :class:`~deepcsrl.envs.batched.BatchedProductEnv`); ``greedy`` says whether the action taken
+    was the greedy one; ``repeated`` whether it continued its player's exploratory run
+    (εz-greedy; all False without it).
     """
 
     state: torch.Tensor
@@ -134,6 +136,13 @@ class Rollout:
     discount: torch.Tensor
     next_state: torch.Tensor
     truncated: torch.Tensor
+    terminated: torch.Tensor
+
+    @property
+    def ended(self) -> torch.Tensor:
+        """``bool [T, N]``: the play restarted after the step (truncated or terminated): a
+        return must not run on into the next step."""
+        return self.truncated | self.terminated
 
 
 def zeta_weights(mu: float, longest: int) -> torch.Tensor:
@@ -192,6 +201,6 @@ def epsilon_greedy_rollout(env: BatchedProductEnv, q_values: Callable[[torch.Ten
         for name, value in (("state", state), ("action", action), ("greedy", action == greedy),
                             ("repeated", repeated), ("reward", step.reward),
                             ("discount", step.discount), ("next_state", step.next_state),
-                            ("truncated", step.truncated)):
+                            ("truncated", step.truncated), ("terminated", step.terminated)):
             columns[name].append(value)
     return Rollout(**{name: torch.stack(values) for name, values in columns.items()})

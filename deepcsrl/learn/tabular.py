@@ -57,6 +57,10 @@ class TabularConfig(DiscountCurriculum):
     """Plays stepped at once."""
     episode_length: int = 1000
     """Steps before an episode is truncated (not terminal) and restarts in a random state."""
+    restart_dead: bool = False
+    """End a play that enters a dead state (its DRA state can never earn reward or accept again:
+    worth exactly 0) and restart it elsewhere, instead of spending the rest of the episode
+    there (see :class:`~deepcsrl.envs.batched.BatchedProductEnv`)."""
     epsilon_start: float = 0.5
     """ε-greedy for both players, falling linearly from this (the paper's) ..."""
     epsilon_end: float = 0.05
@@ -110,8 +114,10 @@ class TabularLearner:
 
     @classmethod
     def fresh(cls, env: BatchedProductEnv, config: TabularConfig) -> TabularLearner:
-        return cls(torch.full((env.num_states, env.num_actions), float(config.q_init),
-                              dtype=torch.float64, device=env.device), config=config)
+        q = torch.full((env.num_states, env.num_actions), float(config.q_init),
+                       dtype=torch.float64, device=env.device)
+        q[env.dead] = 0.0  # the known value of dead states (never learned where plays restart)
+        return cls(q, config=config)
 
     def learn(self, env: BatchedProductEnv, on_iteration=None, log_every: int = 100,
               stop=None) -> None:
@@ -178,16 +184,16 @@ def train_tabular(
         weight = torch.ones(T, N, dtype=torch.float64, device=device)  # [T, N]
         if config.lam > 0:
             targets = _lambda_returns(q, env, config.lam, played.reward, played.discount,
-                                      successor, played.greedy, played.truncated)
+                                      successor, played.greedy, played.ended)
         else:  # one-step targets, for every DRA state and copy where relabeling
             if relabeler is not None:
                 relabeled = relabeler.expand(state.view(-1), action.view(-1), successor.view(-1))
                 state, action, successor = (relabeled.state, relabeled.action,
                                             relabeled.next_state)
-                weight = relabeled.valid.to(torch.float64)
+                # siblings in dead states would only teach a value known to be 0
+                weight = (relabeled.valid & ~env.dead[state]).to(torch.float64)
             reward, discount = env.reward_discount(state, action)
-            targets = reward + discount * state_values(q[successor], env.action_mask[successor],
-                                                       env.owner[successor])
+            targets = reward + discount * _bootstrap(q, env, successor)
             if config.action_gap > 0:  # advantage learning: V(s) - Q(s, a) is >= 0 at max states
                 gap = state_values(q[state], env.action_mask[state], env.owner[state]) \
                     - q[state, action]
@@ -216,11 +222,18 @@ def train_tabular(
     return learner
 
 
+def _bootstrap(q: torch.Tensor, env: BatchedProductEnv, successor: torch.Tensor) -> torch.Tensor:
+    """``V(s')`` of the table (same shape as ``successor``); exactly 0 at dead states, whose
+    value the automaton tells (their entries are never learned where plays restart there)."""
+    values = state_values(q[successor], env.action_mask[successor], env.owner[successor])
+    return torch.where(env.dead[successor], 0.0, values)
+
+
 def _lambda_returns(q, env, lam, rewards, discounts, successor, greedy_taken, cut):
     """Watkins λ-returns over one rollout: ``[T, N]``. A return runs on past step t only while
     both players act greedily at t+1 and the episode was not cut there."""
     T = successor.shape[0]
-    bootstrap = state_values(q[successor], env.action_mask[successor], env.owner[successor])
+    bootstrap = _bootstrap(q, env, successor)
     targets = torch.empty_like(bootstrap)
     following = bootstrap[-1]
     for t in reversed(range(T)):

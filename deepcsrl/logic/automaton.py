@@ -77,6 +77,22 @@ class RabinAutomaton:
     def num_pairs(self) -> int:
         return int(self.fin.shape[2])
 
+    def dead_states(self) -> np.ndarray:
+        """``bool [Q]``: states from which no run can take an edge of some ``B_i`` outside
+        ``C_i`` again, whatever letters follow — so no run from there is accepted (that needs
+        infinitely many such edges of one pair) and the product earns no reward from there
+        (its reward is on B_i edges outside C_i): every product state with such a DRA state is
+        worth exactly 0, for every strategy and every discount. A rejecting sink is the usual
+        case (``G !a`` once ``a`` happened). Read from the automaton alone (all letters, as if
+        any label could follow), so it is known to a model-free learner."""
+        rewarding = (self.inf & ~self.fin).any(axis=(1, 2))  # [Q]: an edge out of q earns
+        live = rewarding.copy()
+        while True:  # backward closure: q is live when some letter leads to a live state
+            grown = live | live[self.delta].any(axis=1)
+            if (grown == live).all():
+                return ~live
+            live = grown
+
     # letters -----------------------------------------------------------------------------------
     def letter(self, propositions: Iterable[str], ignore_unknown: bool = False) -> int:
         """The letter (bitmask) of the set ``propositions``.

@@ -150,7 +150,7 @@ def build_run(cfg: DictConfig, out_dir: Path) -> Run:
         log.info("train.optimum=skip: training without the exact optimum (strategies are "
                  "certified, the optimum is unknown)")
     env = BatchedProductEnv(product, config.num_envs, config.episode_length, random_start=True,
-                            device=device, seed=int(cfg.seed))
+                            device=device, seed=int(cfg.seed), restart_dead=config.restart_dead)
     learner = new_learner(cfg, config, env, setup)
     env.reset()
     if saved is not None:  # continue bit for bit: learner, plays and their generator
