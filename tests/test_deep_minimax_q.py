@@ -244,3 +244,22 @@ def test_advantage_learning_beta_follows_its_schedule(end):
     assert seen == pytest.approx(expected)
     with pytest.raises(ValueError, match="action_gap_end"):
         DeepConfig(action_gap_end=1.0)
+
+
+def test_loop_steps_keeps_only_short_returns_as_loops():
+    # one play, T = 5: 5 -> 6 -> 6 -> 7 -> 5 -> 8; step 1 stalls in 6 (a one-step loop), step 0's
+    # run comes back to 5 only after four steps
+    rewards = torch.ones(5, 1, dtype=torch.float64)
+    discounts = torch.full((5, 1), 0.5, dtype=torch.float64)
+    states = torch.tensor([[5], [6], [6], [7], [5]])
+    next_states = torch.tensor([[6], [6], [7], [5], [8]])
+    greedy = torch.ones(5, 1, dtype=torch.bool)
+    cut = torch.zeros(5, 1, dtype=torch.bool)
+    run = lambda **kw: n_step_transitions(rewards, discounts, states, next_states, greedy, cut,  # noqa: E731
+                                          consistent=True, **kw)
+    _, _, ends, loops = run()
+    assert loops[:, 0].tolist() == [True, True, False, False, False]
+    assert ends[:, 0].tolist() == [5, 6, 8, 8, 8]
+    _, _, ends, loops = run(loop_steps=2)
+    assert loops[:, 0].tolist() == [False, True, False, False, False]
+    assert ends[:, 0].tolist() == [8, 6, 8, 8, 8]

@@ -80,6 +80,10 @@ class DeepConfig(DiscountCurriculum):
     """Plays stepped at once."""
     episode_length: int = 1000
     """Steps before an episode is truncated (not terminal) and restarts in a random state."""
+    restart_dead: bool = False
+    """End a play that enters a dead state (its DRA state can never earn reward or accept again:
+    worth exactly 0) and restart it elsewhere, instead of spending the rest of the episode
+    there (see :class:`~deepcsrl.envs.batched.BatchedProductEnv`)."""
     n_step: int = 32
     """Steps per play per iteration; a transition runs on through up to ``n_step`` greedy steps."""
     relabel: bool = True
@@ -163,6 +167,12 @@ class DeepConfig(DiscountCurriculum):
     returns to its start state bootstraps from the action it took there, so that a stall the
     other player can hold is worth ~0 instead of ~V (on robust: relative gaps of 2·10⁻⁴ become
     0.98, checked against the exact game)."""
+    loop_steps: int = 0
+    """With ``consistent``: only a return to the start state within this many steps is a loop
+    (2: a move and the other player's answer that leave the state as it was — a stall, the
+    operator validated model-based in ``tests/test_consistent_operator.py``). 0: any return
+    within the run, however long (on adversary the wandering adversary brings the play back
+    often, and those cuts shorten the n-step transitions 2–10×)."""
     clamp_targets: bool = True
     """Clip the bootstrapped value ``Q_target(s', a*)`` into the known value range
     ``[0, max_s R(s) / (1 − Γ(s))]`` (``[0, 1]`` unscaled: a B visit earns ``1−γ_B`` and discounts
@@ -175,7 +185,8 @@ class DeepConfig(DiscountCurriculum):
             "buffer_size", "batch_size", "gradient_steps", "target_update_every",
             "balanced_slots")},
         "balanced_replay": (0, 1, "[]"),
-        "learning_starts": (0, None, "[]"), "learning_rate": (0, None, "()"),
+        "learning_starts": (0, None, "[]"), "loop_steps": (0, None, "[]"),
+        "learning_rate": (0, None, "()"),
         "learning_rate_end": (0, None, "[]"), "target_tau": (0, 1, "(]"),
         "action_gap": (0, 1, "[)"), "action_gap_end": (0, 1, "[)"), "huber_delta": (0, None, "()"),
         "max_grad_norm": (0, None, "()"), "epsilon_start": (0, 1, "[]"),
@@ -225,6 +236,7 @@ class DeepLearner:
         # no value exceeds max_s R(s) / (1 − Γ(s)) (every reward is at most that times 1 − Γ):
         # 1 unscaled with the paper's rewards; scaled like the rewards
         self.value_bound = float((rewards / (1.0 - discounts)).max()) * self.reward_scale
+        self.dead = env.dead  # [P]: worth exactly 0 (known from the automaton), never learned
         self.env_steps = 0
         self.gradient_steps = 0
 
@@ -240,9 +252,11 @@ class DeepLearner:
 
     @torch.no_grad()
     def q_values(self, states: torch.Tensor, chunk: int = 65536) -> torch.Tensor:
-        """Unscaled Q-values ``[len(states), A*]`` (float64) of the reported network."""
+        """Unscaled Q-values ``[len(states), A*]`` (float64) of the reported network; exactly 0
+        at dead states (their value is known, and the network never learns them)."""
         parts = [self.reported(states[i:i + chunk]).double() for i in range(0, len(states), chunk)]
-        return torch.cat(parts) / self.reward_scale
+        q = torch.cat(parts) / self.reward_scale
+        return torch.where(self.dead[states, None], 0.0, q)
 
     def strategy(self, env: BatchedProductEnv, tolerance: float = 0.0) -> np.ndarray:
         """The greedy strategy of both players, ``int64 [P]``; with ``tolerance`` > 0 the
@@ -304,7 +318,8 @@ def follow(slow: nn.Module, fast: nn.Module, weight: float) -> None:
 
 
 def n_step_transitions(rewards, discounts, states, next_states, greedy_taken, cut,
-                       consistent: bool = False, repeated=None, owner=None):
+                       consistent: bool = False, repeated=None, owner=None,
+                       loop_steps: int = 0):
     """Transitions that run on through greedy steps. All inputs ``[T, N]``; returns the return,
     the product of discounts, the state bootstrapped from and whether the transition closed a
     loop, each ``[T, N]``. From step t the transition takes steps t..u, where u is the last step
@@ -312,7 +327,8 @@ def n_step_transitions(rewards, discounts, states, next_states, greedy_taken, cu
     ``consistent``, the first step whose successor is ``states[t]`` again: such a transition
     bootstraps from ``Q(states[t], action[t])`` (the memoryless player repeats its action there,
     Bellemare et al.'s consistent Bellman operator), so a loop the other player can hold forever
-    is worth what it earns, not ``V`` discounted once.
+    is worth what it earns, not ``V`` discounted once. With ``loop_steps`` L > 0 only returns
+    within L steps count (u − t < L); 0: any.
 
     With ``repeated`` (εz-greedy's runs, :func:`~deepcsrl.learn.rollout.epsilon_greedy_rollout`)
     and ``owner`` (who moved at each step), a transition started by a player also runs on
@@ -347,6 +363,8 @@ def n_step_transitions(rewards, discounts, states, next_states, greedy_taken, cu
     loops = torch.zeros_like(greedy_taken)
     if consistent:
         back = alive & (next_states[None, :, :] == states[:, None, :])  # step u returns to s_t
+        if loop_steps > 0:
+            back &= (steps[None, :, None] - steps[:, None, None]) < loop_steps
         first = torch.where(back, steps[None, :, None], T).amin(dim=1)  # [T, N]
         loops = first < T
         end = torch.where(loops, first, last)
@@ -437,14 +455,15 @@ def train_deep(
                        if config.exploration_repeat_mu > 0 else {})
             returns, products, ends, loops = n_step_transitions(
                 played.reward, played.discount, state, successor, played.greedy,
-                played.truncated, config.consistent, **repeats)
+                played.ended, config.consistent, **repeats, loop_steps=config.loop_steps)
         new = {"state": state.view(-1), "action": action.view(-1), "reward": returns.view(-1),
                "discount": products.view(-1), "next_state": ends.view(-1),
                "loop": loops.view(-1)}
         if relabeler is not None:  # one-step siblings of every game step (column 0 is original)
             with phase("relabel"):
                 relabeled = relabeler.expand(state.view(-1), action.view(-1), successor.view(-1))
-                keep = relabeled.valid[:, 1:]
+                # siblings in dead states would only teach a value known to be 0
+                keep = relabeled.valid[:, 1:] & ~env.dead[relabeled.state[:, 1:]]
                 s, a = relabeled.state[:, 1:][keep], relabeled.action[:, 1:][keep]
                 r, d = env.reward_discount(s, a)
                 sibling = {"state": s, "action": a, "reward": r, "discount": d,
@@ -453,6 +472,8 @@ def train_deep(
                 new = {name: torch.cat([new[name], sibling[name]]) for name in new}
         with phase("store"):
             new["reward"] = new["reward"] * scale
+            # a dead successor is worth exactly 0: no bootstrap from the network's guess
+            new["discount"] = torch.where(env.dead[new["next_state"]], 0.0, new["discount"])
             new["next_owner"] = env.owner[new["next_state"]]
             new["next_mask"] = env.action_mask[new["next_state"]]
             buffer.add(**new)
