@@ -9,6 +9,7 @@ only; no learner reads the model):
     python scripts/study_deep.py expected --exp adversary # the learner's updates on exact targets
     python scripts/study_deep.py noise --exp adversary    # how precise Q must be to certify
     python scripts/study_deep.py critical --run DIR       # which wrong actions of a run cost it
+    python scripts/study_deep.py dead --exp adversary     # steps spent in dead states
 
 ``fit``: how well the default network (64 x 1, one-hot) can represent the exact discounted Q*
 (Adam on every state-action, step size falling to 0), and whether its greedy strategy certifies.
@@ -36,6 +37,10 @@ strategy's wrong controller states (greedy action not optimal in the exact disco
 what the strategy certifies when those with a relative exact gap ≥ r are corrected, for several
 r, and a minimal set of them whose correction alone reaches the optimum at the start, each with
 its exact and learned Q-values: whether a run fails for want of precision or of learning.
+``dead``: the share of env steps spent in dead states (:meth:`~deepcsrl.logic.RabinAutomaton.
+dead_states`: worth 0 whatever is played) by the exact optimal strategy of both players played
+ε-greedily from random starts (4,096 plays, 1,000-step episodes, the last 2,000 of 3,000 steps),
+with and without ``restart_dead``: what share of a learner's samples teaches a known 0.
 """
 
 from __future__ import annotations
@@ -150,7 +155,7 @@ def nstep(setup, product) -> None:
     for num_envs, length in ((256, 32), (64, 128)):
         for epsilon in (0.2, 0.05, 0.01):
             means = []
-            for consistent in (False, True):
+            for consistent, loop_steps in ((False, 0), (True, 0), (True, 2)):
                 env = BatchedProductEnv(product, num_envs, 1000, random_start=True, seed=0)
                 env.reset()
                 torch.manual_seed(0)
@@ -162,11 +167,37 @@ def nstep(setup, product) -> None:
                     ones = torch.ones_like(played.reward)
                     span, _, _, _ = n_step_transitions(ones, ones, played.state,
                                                        played.next_state, played.greedy,
-                                                       played.truncated, consistent)
+                                                       played.truncated, consistent,
+                                                       loop_steps=loop_steps)
                     spans.append(float(span.mean()))
                 means.append(np.mean(spans))
             print(f"{num_envs} plays x {length} steps, ε={epsilon}: mean n-step span "
-                  f"{means[0]:.1f} (consistent off), {means[1]:.1f} (on)")
+                  f"{means[0]:.1f} (consistent off), {means[1]:.1f} (on), {means[2]:.1f} (on, "
+                  "loop_steps=2)")
+
+
+def dead(setup, product) -> None:
+    solution = solve_discounted(product)
+    strategy = torch.as_tensor(solution.strategy)
+    print(f"{int(product.is_dead.sum())} of {product.num_states} product states are dead")
+    for epsilon in (0.05, 0.2):
+        for restart in (False, True):
+            env = BatchedProductEnv(product, 4096, 1000, random_start=True, seed=0,
+                                    restart_dead=restart)
+            env.reset()
+            steps = in_dead = 0
+            for t in range(3000):
+                state = env.state
+                random = torch.multinomial(env.action_mask[state].double(), 1,
+                                           generator=env.generator)[:, 0]
+                explore = torch.rand(len(state), generator=env.generator,
+                                     dtype=torch.float64) < epsilon
+                env.step(torch.where(explore, random, strategy[state]))
+                if t >= 1000:
+                    steps += len(state)
+                    in_dead += int(env.dead[env.state].sum())
+            print(f"optimal play, ε = {epsilon}, restart_dead={restart}: "
+                  f"{in_dead / steps:.1%} of the steps in dead states", flush=True)
 
 
 def expected(setup, product, steps: int, sampled: bool = False,
@@ -288,7 +319,7 @@ def critical(run_dir: Path, checkpoint: str) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("study", choices=("fit", "sweeps", "curriculum", "horizons", "nstep",
-                                          "expected", "noise", "critical"))
+                                          "expected", "noise", "critical", "dead"))
     parser.add_argument("--run", type=Path, help="critical: a train run's dir")
     parser.add_argument("--checkpoint", default="checkpoint.pt", help="critical: its file")
     parser.add_argument("--exp", default="adversary")
@@ -326,6 +357,7 @@ def main() -> None:
      "horizons": lambda: horizons(setup, product, args.shortenings),
      "nstep": lambda: nstep(setup, product),
      "noise": lambda: noise(setup, product),
+     "dead": lambda: dead(setup, product),
      "expected": lambda: expected(setup, product, args.steps, args.sampled,
                                   args.encoding)}[args.study]()
     print(f"({time.perf_counter() - started:.0f} s)")

@@ -8,3 +8,7 @@
 # it: 0.80x and 0.83x (session 9, issue 9; the README's larger-grids table).
 horizon_shortening: 90
 total_steps: 2_400_000_000
+# Plays that enter the dead sink of G !a restart instead of spending the rest of their episode
+# there (65% of the steps of optimal play at N = 10): seed 0 0.954x / 0.915x, seed 1 0.980x /
+# 0.948x the optimum at the start / on the grid (session 12, two runs side by side, ~1,490 s each).
+restart_dead: true
