@@ -72,6 +72,12 @@ def test_per_game_agent_settings_apply_to_their_agent_and_game_only():
     assert compose(["+exp=adversary20", "agent=tabular"]).train.eval_every == 2e8
     assert compose(["+exp=adversary20"]).train.eval_every == 1e7
     assert compose(["+exp=adversary10", "agent=tabular"]).train.eval_every == 5e7
+    # adversary's own deep recipe; robust keeps the agent's defaults
+    adversary, robust = compose(["+exp=adversary"]).agent, compose(["+exp=robust"]).agent
+    assert adversary.n_step == 128 and adversary.exploration_repeat_mu == 2.0
+    assert robust.n_step == DeepConfig().n_step and robust.exploration_repeat_mu == 0.0
+    assert compose(["+exp=adversary", "agent.n_step=32"]).agent.n_step == 32
+    assert compose(["+exp=adversary10", "agent=tabular"]).agent.restart_dead is True
 
 
 def test_tabular_defaults_freeze_at_the_end():
