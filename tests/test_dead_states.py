@@ -144,3 +144,16 @@ def test_deep_stores_dead_successors_without_a_bootstrap(hazard_product):
     assert not env.dead[learner.buffer.storage["state"][:stored]].any()
     q = learner.q_values(torch.arange(product.num_states))
     assert torch.all(q[env.dead] == 0)
+
+
+def test_relabeling_makes_no_siblings_in_dead_states(hazard_product):
+    from deepcsrl.learn.relabel import Relabeler
+
+    env = BatchedProductEnv(hazard_product, 256, max_steps=50, seed=2)
+    env.reset()
+    played = epsilon_greedy_rollout(env, lambda s: torch.zeros(len(s), env.num_actions), 1.0,
+                                    8, torch.float32)
+    relabeled = Relabeler(env).expand(played.state.view(-1), played.action.view(-1),
+                                      played.next_state.view(-1))
+    siblings = relabeled.state[:, 1:][relabeled.valid[:, 1:]]
+    assert len(siblings) > 0 and not env.dead[siblings].any()

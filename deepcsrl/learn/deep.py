@@ -462,8 +462,7 @@ def train_deep(
         if relabeler is not None:  # one-step siblings of every game step (column 0 is original)
             with phase("relabel"):
                 relabeled = relabeler.expand(state.view(-1), action.view(-1), successor.view(-1))
-                # siblings in dead states would only teach a value known to be 0
-                keep = relabeled.valid[:, 1:] & ~env.dead[relabeled.state[:, 1:]]
+                keep = relabeled.valid[:, 1:]
                 s, a = relabeled.state[:, 1:][keep], relabeled.action[:, 1:][keep]
                 r, d = env.reward_discount(s, a)
                 sibling = {"state": s, "action": a, "reward": r, "discount": d,

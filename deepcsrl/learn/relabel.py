@@ -26,7 +26,8 @@ class Relabeled:
 
     Column 0 holds each original transition itself (valid for every play), the other columns its
     counterfactual siblings (valid where the original was a game step and the sibling's source is
-    part of the product).
+    part of the product and not dead: a dead state's value is known to be 0, so its siblings
+    would teach nothing).
     """
 
     state: torch.Tensor
@@ -59,7 +60,8 @@ class Relabeler:
         target = env.product_index[s_next[:, None], env.automaton_step[s[:, None], q], copy]
         # the original is column 0; its own (q, copy) sibling would repeat it
         duplicate = (q == env.dra_state[state][:, None]) & (copy == env.copy[state][:, None])
-        sibling_valid = game_step[:, None] & (source >= 0) & ~duplicate
+        sibling_valid = (game_step[:, None] & (source >= 0) & ~duplicate
+                         & ~env.dead[source.clamp(min=0)])
         states = torch.cat([state[:, None], source.clamp(min=0)], dim=1)
         next_states = torch.cat([next_state[:, None], target.clamp(min=0)], dim=1)
         valid = torch.cat([torch.ones_like(game_step[:, None]), sibling_valid], dim=1)

@@ -190,8 +190,7 @@ def train_tabular(
                 relabeled = relabeler.expand(state.view(-1), action.view(-1), successor.view(-1))
                 state, action, successor = (relabeled.state, relabeled.action,
                                             relabeled.next_state)
-                # siblings in dead states would only teach a value known to be 0
-                weight = (relabeled.valid & ~env.dead[state]).to(torch.float64)
+                weight = relabeled.valid.to(torch.float64)
             reward, discount = env.reward_discount(state, action)
             targets = reward + discount * _bootstrap(q, env, successor)
             if config.action_gap > 0:  # advantage learning: V(s) - Q(s, a) is >= 0 at max states
