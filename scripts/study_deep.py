@@ -35,7 +35,8 @@ each: how precise learned Q-values must be before their greedy strategy certifie
 ``critical``: a train run's checkpoint (``--checkpoint``, in the run dir ``--run``): its greedy
 strategy's wrong controller states (greedy action not optimal in the exact discounted game),
 what the strategy certifies when those with a relative exact gap ≥ r are corrected, for several
-r, and a minimal set of them whose correction alone reaches the optimum at the start, each with
+r, and a minimal set of them whose correction alone reaches the optimum at the start (``--target
+grid``: the grid mean reached with all of them corrected), each with
 its exact and learned Q-values: whether a run fails for want of precision or of learning.
 ``dead``: the share of env steps spent in dead states (:meth:`~deepcsrl.logic.RabinAutomaton.
 dead_states`: worth 0 whatever is played) by the exact optimal strategy of both players played
@@ -58,7 +59,7 @@ from deepcsrl.envs import BatchedProductEnv
 from deepcsrl.exact import certified_probability, solve_discounted
 from deepcsrl.exact import q_values as exact_q_values
 from deepcsrl.exact.discounted import value_iteration
-from deepcsrl.experiment import build_setup, grid_table
+from deepcsrl.experiment import build_setup, evaluated_states, grid_table
 from deepcsrl.games import CONTROLLER
 from deepcsrl.learn.deep import n_step_transitions
 from deepcsrl.learn.networks import (
@@ -269,7 +270,7 @@ def noise(setup, product) -> None:
                   + "; ".join(results))
 
 
-def critical(run_dir: Path, checkpoint: str) -> None:
+def critical(run_dir: Path, checkpoint: str, target: str) -> None:
     overrides = [o for o in OmegaConf.load(run_dir / ".hydra" / "overrides.yaml")
                  if not o.startswith("hydra")]
     cfg = compose(list(overrides))
@@ -284,28 +285,34 @@ def critical(run_dir: Path, checkpoint: str) -> None:
     solution = solve_discounted(product)
     q_star, v_star = solution.q_values, solution.values
     best = solution.strategy
-    start = np.array([product.start])
+    sources = (np.array([product.start]) if target == "start"
+               else evaluated_states(setup.grid, product))
 
-    def at_start(corrected) -> float:
+    def score(corrected) -> float:
+        """What the strategy certifies with ``corrected`` states playing the exact optimum:
+        at the start, or the grid mean (``target``)."""
         fixed = strategy.copy()
         fixed[corrected] = best[corrected]
-        return certified_probability(product, fixed, sources=start)[product.start]
+        certified = certified_probability(product, fixed, sources=sources)
+        return (certified[product.start] if target == "start"
+                else grid_mean(grid_table(setup.grid, product, certified)))
 
     states = np.arange(product.num_states)
     gap = v_star - q_star[states, strategy]
     relative = gap / np.maximum(np.abs(v_star), 1e-12)
     wrong = np.flatnonzero((product.owner == CONTROLLER) & (gap > 1e-9))
-    optimum = at_start(wrong)
+    optimum = score(wrong)
+    where = "at the start" if target == "start" else "as the grid mean"
     print(f"{run_dir / checkpoint} at {learner.env_steps:,} env steps: certified "
-          f"{at_start([]):.4f} at the start, {optimum:.4f} with all {len(wrong)} wrong "
+          f"{score([]):.4f} {where}, {optimum:.4f} with all {len(wrong)} wrong "
           f"controller states corrected")
     for r in (1e-1, 3e-2, 1e-2, 3e-3, 1e-3):
         some = wrong[relative[wrong] >= r]
-        print(f"  correcting the {len(some)} with relative gap >= {r:g}: {at_start(some):.4f}")
+        print(f"  correcting the {len(some)} with relative gap >= {r:g}: {score(some):.4f}")
     needed = list(wrong)  # drop the smallest gaps first while the optimum holds
     for s in sorted(wrong, key=lambda s: relative[s]):
         trial = [x for x in needed if x != s]
-        if at_start(trial) >= optimum - 1e-9:
+        if score(trial) >= optimum - 1e-9:
             needed = trial
     print(f"  {len(needed)} corrections alone reach {optimum:.4f}:")
     for s in needed:
@@ -322,6 +329,9 @@ def main() -> None:
                                           "expected", "noise", "critical", "dead"))
     parser.add_argument("--run", type=Path, help="critical: a train run's dir")
     parser.add_argument("--checkpoint", default="checkpoint.pt", help="critical: its file")
+    parser.add_argument("--target", choices=("start", "grid"), default="start",
+                        help="critical: what the corrections must reach, the optimum at the "
+                             "start or the grid mean with every wrong state corrected")
     parser.add_argument("--exp", default="adversary")
     parser.add_argument("--steps", type=int, default=20_000, help="fit, expected: Adam steps")
     parser.add_argument("--counts", type=int, nargs="+",
@@ -345,7 +355,7 @@ def main() -> None:
     if args.study == "critical":
         if args.run is None:
             parser.error("critical needs --run DIR")
-        return critical(args.run, args.checkpoint)
+        return critical(args.run, args.checkpoint, args.target)
     cfg = compose([f"+exp={args.exp}", *args.overrides])
     setup = build_setup(cfg)
     product = build_product(setup.game, setup.automaton, setup.discounts)

@@ -8,7 +8,12 @@ from test_deep_minimax_q import certified_after_learning_the_tiny_game
 from deepcsrl.envs import BatchedProductEnv
 from deepcsrl.games import CONTROLLER, ENVIRONMENT, adversary_game, load_map
 from deepcsrl.learn.deep import DeepConfig, n_step_transitions
-from deepcsrl.learn.rollout import epsilon_greedy_rollout, greedy_actions, zeta_weights
+from deepcsrl.learn.rollout import (
+    draw_from_cdf,
+    epsilon_greedy_rollout,
+    greedy_actions,
+    zeta_weights,
+)
 from deepcsrl.logic import translate
 from deepcsrl.product import Discounts, build_product
 
@@ -73,6 +78,20 @@ def test_repeats_are_longer_the_smaller_mu():
     assert fractions[0] < fractions[1]
     weights = zeta_weights(2.0, 3)
     assert weights.tolist() == pytest.approx([1.0, 0.25, 1 / 9])
+
+
+def test_run_lengths_are_drawn_with_the_zeta_probabilities():
+    weights = zeta_weights(2.0, 3)
+    probabilities = weights / weights.sum()
+    cdf = probabilities.cumsum(0)
+    generator = torch.Generator().manual_seed(0)
+    drawn = draw_from_cdf(cdf, torch.rand(400_000, generator=generator, dtype=torch.float64))
+    frequencies = torch.bincount(drawn, minlength=3).double() / len(drawn)
+    assert frequencies.tolist() == pytest.approx(probabilities.tolist(), abs=3e-3)
+    # the edges: 0 draws the first length, anything at or above the last cdf entry the last
+    edges = draw_from_cdf(cdf, torch.tensor([0.0, float(cdf[0]) - 1e-12, float(cdf[0]),
+                                             1.0 - 1e-16, 1.0], dtype=torch.float64))
+    assert edges.tolist() == [0, 0, 1, 2, 2]
 
 
 def test_n_step_transitions_run_on_through_the_starting_player_s_repeats_only():

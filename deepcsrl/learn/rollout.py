@@ -151,6 +151,14 @@ def zeta_weights(mu: float, longest: int) -> torch.Tensor:
     return torch.arange(1, longest + 1, dtype=torch.float64) ** -mu
 
 
+def draw_from_cdf(cdf: torch.Tensor, uniform: torch.Tensor) -> torch.Tensor:
+    """Inverse-CDF draws: ``cdf [K]`` non-decreasing with ``cdf[-1]`` = 1, ``uniform [N]`` in
+    [0, 1) → ``int64 [N]`` in 0 … K−1, index k with probability ``cdf[k] − cdf[k−1]``. One
+    uniform per draw and a binary search, where ``torch.multinomial`` draws an exponential per
+    category (a 128-category row per play and step was half of εz-greedy acting's time)."""
+    return torch.searchsorted(cdf, uniform, right=True).clamp_(max=len(cdf) - 1)
+
+
 @torch.no_grad()
 def epsilon_greedy_rollout(env: BatchedProductEnv, q_values: Callable[[torch.Tensor], torch.Tensor],
                            epsilon: float, steps: int, dtype: torch.dtype,
@@ -173,7 +181,8 @@ def epsilon_greedy_rollout(env: BatchedProductEnv, q_values: Callable[[torch.Ten
     repeating = repeat_mu > 0
     if repeating:
         plays = torch.arange(N, device=device)
-        lengths = zeta_weights(repeat_mu, steps).to(device=device, dtype=dtype)
+        weights = zeta_weights(repeat_mu, steps)
+        lengths_cdf = (weights.cumsum(0) / weights.sum()).to(device=device, dtype=dtype)
         run_action = torch.zeros(N, dtype=torch.int64, device=device)
         run_owner = torch.zeros(N, dtype=torch.int64, device=device)
         run_left = torch.zeros(N, dtype=torch.int64, device=device)  # owner's moves still to go
@@ -192,7 +201,8 @@ def epsilon_greedy_rollout(env: BatchedProductEnv, q_values: Callable[[torch.Ten
             run_left = torch.where(mine & ~repeated, 0, run_left)  # unavailable: the run ends
             open_elsewhere = (run_left > 0) & ~mine  # the other player's run: play greedily
             start = explore & ~repeated & ~open_elsewhere
-            drawn = torch.multinomial(lengths.expand(N, -1), 1, generator=env.generator)[:, 0]
+            drawn = draw_from_cdf(lengths_cdf, torch.rand(N, generator=env.generator,
+                                                          device=device, dtype=dtype))
             run_action = torch.where(start, random, run_action)
             run_owner = torch.where(start, owner, run_owner)
             run_left = torch.where(start, drawn, run_left - repeated.long())  # drawn = n - 1
