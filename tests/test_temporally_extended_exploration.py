@@ -119,6 +119,28 @@ def test_n_step_transitions_run_on_through_the_starting_player_s_repeats_only():
     assert plain[0, 0] == pytest.approx(1 + 0.5 * 2) and plain_ends[0, 0] == 2
 
 
+def test_repeat_players_choose_whose_transitions_run_through_their_repeats():
+    # one play, T = 4: the environment explores at 1 and repeats at 3, the controller is greedy
+    owner = torch.tensor([[CONTROLLER], [ENVIRONMENT], [CONTROLLER], [ENVIRONMENT]])
+    greedy = torch.tensor([[True], [False], [True], [False]])
+    repeated = torch.tensor([[False], [False], [False], [True]])
+    rewards = torch.tensor([[1.0], [2.0], [4.0], [8.0]], dtype=torch.float64)
+    discounts = torch.full((4, 1), 0.5, dtype=torch.float64)
+    states = torch.arange(4)[:, None]
+    cut = torch.zeros(4, 1, dtype=torch.bool)
+    args = (rewards, discounts, states, states + 1, greedy, cut)
+    both, _, both_ends, _ = n_step_transitions(*args, repeated=repeated, owner=owner)
+    # ends are the states bootstrapped from: step u's successor, u + 1 here
+    assert both_ends[1, 0] == 4 and both[1, 0] == pytest.approx(2 + 0.5 * (4 + 0.5 * 8))
+    for players in ((CONTROLLER,), ()):  # the environment's run stops before its repeat
+        returns, _, ends, _ = n_step_transitions(*args, repeated=repeated, owner=owner,
+                                                 repeat_players=players)
+        assert ends[1, 0] == 3 and returns[1, 0] == pytest.approx(2 + 0.5 * 4)
+        assert ends[0, 0] == 1  # the controller's greedy move stops before the exploring one
+    with pytest.raises(ValueError, match="repeat_returns"):
+        DeepConfig(repeat_returns="environment")
+
+
 def test_mu_must_be_zero_or_above_one():
     with pytest.raises(ValueError, match="exploration_repeat_mu"):
         DeepConfig(exploration_repeat_mu=1.0)

@@ -66,6 +66,8 @@ from deepcsrl.learn.timing import PhaseTimer, untimed
 from deepcsrl.options import check_ranges
 
 LOSSES = ("huber", "mse")
+REPEAT_RETURNS = {"both": (CONTROLLER, ENVIRONMENT), "controller": (CONTROLLER,), "none": ()}
+"""``repeat_returns`` → the players whose n-step transitions run on through their own repeats."""
 
 
 @dataclass
@@ -154,6 +156,14 @@ class DeepConfig(DiscountCurriculum):
     player's moves, P(n) ∝ n^(−μ) up to ``n_step``, and the n-step transitions of that player
     run on through its repeats (see :func:`n_step_transitions`). 0: plain ε-greedy; Dabney et
     al. use μ = 2. Otherwise above 1."""
+    repeat_returns: str = "both"
+    """With εz-greedy: whose n-step transitions run on through that player's own repeated
+    exploratory moves — ``both`` players', only the ``controller``'s, or ``none`` (repeats
+    explore only; returns stop at them like at any non-greedy move). Such a return is that of
+    repeating the action, not of the greedy play after it: for the controller a lower estimate
+    of Q*, for the environment an upper one, and both also reach the greedy action's value when
+    the repeated action was the greedy one at the run's first step (see
+    :func:`n_step_transitions`)."""
     reward_scale: float | None = None
     """Global factor on rewards (null: 1 / the largest reward, i.e. 1/(1-γ_B))."""
     average_horizon: int = 0
@@ -200,6 +210,9 @@ class DeepConfig(DiscountCurriculum):
     def __post_init__(self) -> None:
         if self.loss not in LOSSES:
             raise ValueError(f"loss={self.loss!r} is not one of {LOSSES}")
+        if self.repeat_returns not in REPEAT_RETURNS:
+            raise ValueError(f"repeat_returns={self.repeat_returns!r} is not one of "
+                             f"{tuple(REPEAT_RETURNS)}")
         check_ranges(self, self.RANGES)
         if 0 < self.exploration_repeat_mu <= 1:
             raise ValueError(f"exploration_repeat_mu={self.exploration_repeat_mu!r} must be 0 "
@@ -319,7 +332,7 @@ def follow(slow: nn.Module, fast: nn.Module, weight: float) -> None:
 
 def n_step_transitions(rewards, discounts, states, next_states, greedy_taken, cut,
                        consistent: bool = False, repeated=None, owner=None,
-                       loop_steps: int = 0):
+                       loop_steps: int = 0, repeat_players=(CONTROLLER, ENVIRONMENT)):
     """Transitions that run on through greedy steps. All inputs ``[T, N]``; returns the return,
     the product of discounts, the state bootstrapped from and whether the transition closed a
     loop, each ``[T, N]``. From step t the transition takes steps t..u, where u is the last step
@@ -335,7 +348,9 @@ def n_step_transitions(rewards, discounts, states, next_states, greedy_taken, cu
     through that player's own repeated exploratory moves (an uncorrected return, as in Peng's
     Q(λ)): the return of repeating an action against the greedy opponent. For the controller it
     is a lower estimate of Q*, for the environment an upper one — harmless to the greedy choice
-    where the repeated action is not the best, and exact where repeating it is (a wait).
+    where the repeated action is not the best, and exact where repeating it is (a wait). Only
+    the players in ``repeat_players`` run on through their repeats; the others' transitions stop
+    there as at any non-greedy move.
 
     Vectorized over all pairs (t, u), ``[T, T, N]``: no Python loop over steps.
     """
@@ -355,7 +370,8 @@ def n_step_transitions(rewards, discounts, states, next_states, greedy_taken, cu
     if repeated is None:
         alive = alive_through(greedy_taken)
     else:  # each player's transitions also run on through its own repeated moves
-        alive = torch.stack([alive_through(greedy_taken | (repeated & (owner == player)))
+        alive = torch.stack([alive_through(greedy_taken | (repeated & (owner == player))
+                                           if player in repeat_players else greedy_taken)
                              for player in (CONTROLLER, ENVIRONMENT)])  # [2, T, T, N]
         alive = torch.where(owner[:, None, :] == CONTROLLER, alive[0], alive[1])
     last = torch.where(alive, steps[None, :, None], -1).amax(dim=1)  # [T, N]
@@ -451,7 +467,8 @@ def train_deep(
                                             config.exploration_repeat_mu)
         state, action, successor = played.state, played.action, played.next_state  # [T, N]
         with phase("n_step"):
-            repeats = ({"repeated": played.repeated, "owner": env.owner[state]}
+            repeats = ({"repeated": played.repeated, "owner": env.owner[state],
+                        "repeat_players": REPEAT_RETURNS[config.repeat_returns]}
                        if config.exploration_repeat_mu > 0 else {})
             returns, products, ends, loops = n_step_transitions(
                 played.reward, played.discount, state, successor, played.greedy,
