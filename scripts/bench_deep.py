@@ -20,29 +20,30 @@ from hydra import compose, initialize_config_dir
 from deepcsrl.configs import CONFIG_DIR
 from deepcsrl.envs import BatchedProductEnv
 from deepcsrl.experiment import build_setup
-from deepcsrl.learn.deep import DeepLearner, train_deep
-from deepcsrl.learn.networks import one_hot_game_features, product_features
+from deepcsrl.learn.deep import train_deep
 from deepcsrl.learn.timing import PhaseTimer
 from deepcsrl.product import build_product
-from deepcsrl.run.config import agent_config
+from deepcsrl.run.config import agent_config, new_learner
 
 CONFIGS = str(CONFIG_DIR)
 
 
-def bench(case: str, steps: int, device: str, fused_adam: bool = False) -> float:
+def bench(case: str, steps: int, device: str, fused_adam: bool | None = None) -> float:
     """One timed run of ``steps`` env steps; returns env steps per second. ``fused_adam``: the
-    option of that name (``--compare-adam`` runs without it first, as the baseline)."""
+    option of that name (None: the case's own; ``--compare-adam`` runs without it first, as the
+    baseline)."""
     with initialize_config_dir(config_dir=CONFIGS, version_base=None):
         cfg = compose("config", overrides=[f"+exp={case}", "agent=deep"])
     config = dataclasses.replace(agent_config(cfg.agent), total_steps=steps,
-                                 learning_starts=10_000, fused_adam=fused_adam)
+                                 learning_starts=10_000)
+    if fused_adam is not None:
+        config = dataclasses.replace(config, fused_adam=fused_adam)
     setup = build_setup(cfg)
     product = build_product(setup.game, setup.automaton, setup.discounts)
     env = BatchedProductEnv(product, config.num_envs, config.episode_length, random_start=True,
-                            device=device, seed=0)
+                            device=device, seed=0, restart_dead=config.restart_dead)
     env.reset()
-    learner = DeepLearner(env, config,
-                          product_features(env, one_hot_game_features(setup.game.num_states)))
+    learner = new_learner(cfg, config, env, setup)  # the case's encoding, as train.py builds it
     timer = PhaseTimer(device)
     started = time.perf_counter()
     train_deep(env, config, learner, timer=timer)
@@ -71,8 +72,8 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     for case in args.cases:
-        baseline = bench(case, args.steps, args.device) if args.compare_adam else None
-        rate = bench(case, args.steps, args.device, fused_adam=args.compare_adam)
+        baseline = bench(case, args.steps, args.device, False) if args.compare_adam else None
+        rate = bench(case, args.steps, args.device, True if args.compare_adam else None)
         if baseline:
             print(f"{case}: fused Adam {rate / baseline:.2f}x the env steps/s of separate Adam")
 

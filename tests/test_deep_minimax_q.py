@@ -75,6 +75,54 @@ def test_consistent_transitions_stop_where_the_play_returns_and_bootstrap_its_ac
     assert not plain_loops.any() and plain_ends[:, 0].tolist() == [7, 7, 7, 7]
 
 
+def reference_transitions(rewards, discounts, states, next_states, greedy, cut, consistent,
+                          repeated, owner, repeat_players):
+    """n_step_transitions written as the loops its docstring describes, one (t, play) at a time."""
+    T, N = rewards.shape
+    returns = torch.zeros(T, N, dtype=torch.float64)
+    products = torch.ones(T, N, dtype=torch.float64)
+    ends, loops = torch.zeros(T, N, dtype=torch.int64), torch.zeros(T, N, dtype=torch.bool)
+    for n in range(N):
+        for t in range(T):
+            mover = int(owner[t, n])
+            u, total, product = t, 0.0, 1.0
+            while True:
+                total += product * float(rewards[u, n])
+                product *= float(discounts[u, n])
+                if consistent and next_states[u, n] == states[t, n]:
+                    loops[t, n] = True
+                    break
+                runs_on = u + 1 < T and not cut[u, n] and (
+                    greedy[u + 1, n] or (mover in repeat_players and repeated[u + 1, n]
+                                         and owner[u + 1, n] == mover))
+                if not runs_on:
+                    break
+                u += 1
+            returns[t, n], products[t, n], ends[t, n] = total, product, next_states[u, n]
+    return returns, products, ends, loops
+
+
+@pytest.mark.parametrize("consistent", [False, True])
+@pytest.mark.parametrize("repeat_players", [None, (CONTROLLER,), (CONTROLLER, ENVIRONMENT)])
+def test_n_step_transitions_match_the_step_by_step_definition(consistent, repeat_players):
+    generator = torch.Generator().manual_seed(3)
+    T, N = 24, 9
+    rand = lambda *shape: torch.rand(*shape, generator=generator)  # noqa: E731
+    greedy, cut, repeated = rand(T, N) < 0.7, rand(T, N) < 0.05, rand(T, N) < 0.3
+    states = torch.randint(0, 4, (T, N), generator=generator)
+    next_states = torch.randint(0, 4, (T, N), generator=generator)
+    owner = torch.randint(0, 2, (T, N), generator=generator)
+    rewards, discounts = rand(T, N).double(), 0.5 + 0.5 * rand(T, N).double()
+    repeats = ({} if repeat_players is None else
+               {"repeated": repeated, "owner": owner, "repeat_players": repeat_players})
+    got = n_step_transitions(rewards, discounts, states, next_states, greedy, cut, consistent,
+                             **repeats)
+    want = reference_transitions(rewards, discounts, states, next_states, greedy, cut,
+                                 consistent, repeated, owner, repeat_players or ())
+    assert torch.allclose(got[0], want[0]) and torch.allclose(got[1], want[1])
+    assert torch.equal(got[2], want[2]) and torch.equal(got[3], want[3])
+
+
 def test_a_loop_bootstraps_from_the_action_it_took():
     table = torch.tensor([[5.0, 9.0], [0.0, 0.0]])
     batch = Batch(state=torch.tensor([0, 0]), action=torch.tensor([0, 0]),

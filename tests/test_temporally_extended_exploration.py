@@ -8,10 +8,13 @@ from test_deep_minimax_q import certified_after_learning_the_tiny_game
 from deepcsrl.envs import BatchedProductEnv
 from deepcsrl.games import CONTROLLER, ENVIRONMENT, adversary_game, load_map
 from deepcsrl.learn.deep import DeepConfig, n_step_transitions
+from deepcsrl.learn.networks import QNetwork, product_state_features
 from deepcsrl.learn.rollout import (
+    Rollout,
     draw_from_cdf,
     epsilon_greedy_rollout,
     greedy_actions,
+    tabulated,
     zeta_weights,
 )
 from deepcsrl.logic import translate
@@ -43,6 +46,20 @@ def test_without_repeats_the_rollout_is_plain_epsilon_greedy_and_unchanged():
     assert not plays[0].repeated.any()
     for name in ("state", "action", "next_state", "reward"):
         assert torch.equal(getattr(plays[0], name), getattr(plays[1], name))
+
+
+@pytest.mark.parametrize("mu", [0.0, 2.0])
+def test_acting_from_a_table_of_every_state_s_q_plays_exactly_as_the_network(mu):
+    # train_deep acts from tabulated(network) on small products: the same play, bit for bit
+    plays = []
+    for tabulate in (False, True):
+        env = adversary_env()
+        torch.manual_seed(0)
+        network = QNetwork(product_state_features(env), env.num_actions)
+        acting = tabulated(network, env.num_states, env.device) if tabulate else network
+        plays.append(epsilon_greedy_rollout(env, acting, 0.3, 32, torch.float32, mu))
+    for name in Rollout.__dataclass_fields__:
+        assert torch.equal(getattr(plays[0], name), getattr(plays[1], name)), name
 
 
 def test_a_repeated_action_is_the_run_s_first_and_the_other_player_acts_greedily_meanwhile():

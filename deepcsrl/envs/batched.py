@@ -106,6 +106,7 @@ class BatchedProductEnv:
         self.dead = tensor(product.is_dead, torch.bool)  # [P]
         startable = ~product.is_dummy & ~product.is_dead
         self.restart_dead = bool(restart_dead)
+        self._restarts_at = self.dead & self.restart_dead  # [P]: a play entering it restarts
         if not (self.restart_dead and startable.any()):
             startable = ~product.is_dummy
         self._starts = tensor(np.flatnonzero(startable), torch.int64)
@@ -143,7 +144,7 @@ class BatchedProductEnv:
             return torch.full((count,), self._fixed_start, dtype=torch.int64, device=self.device)
         pick = torch.randint(len(self._starts), (count,), generator=self.generator,
                              device=self.device)
-        return self._starts[pick]
+        return self._starts.index_select(0, pick)
 
     def reset(self) -> torch.Tensor:
         """Start every play afresh; returns the states ``[N]``."""
@@ -169,10 +170,10 @@ class BatchedProductEnv:
         reward, discount = self._reward[state, actions], self._discount[state, actions]
         self.elapsed += 1
         truncated = self.elapsed >= self.max_steps
-        terminated = self.dead[next_state] & self.restart_dead
+        terminated = self._restarts_at.index_select(0, next_state)
         ended = truncated | terminated
         # fresh starts are drawn for every play and used where ended: no host sync
         continuing = torch.where(ended, self._start_states(self.num_envs), next_state)
-        self.elapsed = torch.where(ended, 0, self.elapsed)
+        self.elapsed.masked_fill_(ended, 0)
         self.state = continuing
         return Step(next_state, reward, discount, truncated, terminated, continuing)

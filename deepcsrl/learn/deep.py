@@ -60,6 +60,7 @@ from deepcsrl.learn.rollout import (
     greedy_strategy,
     linear_schedule,
     state_values,
+    tabulated,
     tolerance_strategy,
 )
 from deepcsrl.learn.timing import PhaseTimer, untimed
@@ -352,36 +353,39 @@ def n_step_transitions(rewards, discounts, states, next_states, greedy_taken, cu
     the players in ``repeat_players`` run on through their repeats; the others' transitions stop
     there as at any non-greedy move.
 
-    Vectorized over all pairs (t, u), ``[T, T, N]``: no Python loop over steps.
+    Vectorized: the last step of every transition by a running minimum over steps, ``[T, N]``
+    (``consistent`` adds one ``[T, T, N]`` comparison); no Python loop over steps.
     """
     T, N = rewards.shape
     steps = torch.arange(T, device=rewards.device)
-    later = steps[None, :, None] >= steps[:, None, None]  # [T(t), T(u), 1]: u >= t
 
-    def alive_through(run_on):
-        """``[T, T, N]``: steps t+1..u all ran on (``run_on[u]``: a transition that reached
-        step u-1 goes on into step u)."""
-        run_on = run_on.clone()
-        run_on[0] = True
-        run_on[1:] &= ~cut[:-1]
-        stops = torch.cumsum((~run_on).long(), dim=0)  # [T, N]
-        return later & (stops[None, :, :] == stops[:, None, :])
+    def last_steps(run_on):
+        """``[T, N]``: the last step u of the transition from each step t — the step before the
+        first v > t that does not run on (``run_on[v]`` False: v is not greedy, or the play
+        restarted after v − 1), or the rollout's last step."""
+        stop = ~run_on[1:] | cut[:-1]  # [T-1, N]: step v = 1..T-1 does not continue from v-1
+        first_stop = torch.where(stop, steps[1:, None], T)  # [T-1, N]
+        # reverse running minimum: the first stop at or after each v
+        after = torch.flip(torch.cummin(torch.flip(first_stop, [0]), dim=0).values, [0])
+        return torch.cat([after, torch.full((1, N), T, device=rewards.device)]) - 1
 
     if repeated is None:
-        alive = alive_through(greedy_taken)
+        last = last_steps(greedy_taken)
     else:  # each player's transitions also run on through its own repeated moves
-        alive = torch.stack([alive_through(greedy_taken | (repeated & (owner == player))
-                                           if player in repeat_players else greedy_taken)
-                             for player in (CONTROLLER, ENVIRONMENT)])  # [2, T, T, N]
-        alive = torch.where(owner[:, None, :] == CONTROLLER, alive[0], alive[1])
-    last = torch.where(alive, steps[None, :, None], -1).amax(dim=1)  # [T, N]
+        plain = last_steps(greedy_taken)
+        controller, environment = (last_steps(greedy_taken | (repeated & (owner == player)))
+                                   if player in repeat_players else plain
+                                   for player in (CONTROLLER, ENVIRONMENT))
+        last = torch.where(owner == CONTROLLER, controller, environment)
     end = last
     loops = torch.zeros_like(greedy_taken)
     if consistent:
+        u = steps[None, :, None]  # [1, T(u), 1]: step u of the transition from t runs on
+        alive = (u >= steps[:, None, None]) & (u <= last[:, None, :])  # [T(t), T(u), N]
         back = alive & (next_states[None, :, :] == states[:, None, :])  # step u returns to s_t
         if loop_steps > 0:
-            back &= (steps[None, :, None] - steps[:, None, None]) < loop_steps
-        first = torch.where(back, steps[None, :, None], T).amin(dim=1)  # [T, N]
+            back &= (u - steps[:, None, None]) < loop_steps
+        first = torch.where(back, u, T).amin(dim=1)  # [T, N]
         loops = first < T
         end = torch.where(loops, first, last)
     # prefix products and sums: D[v] = Π_{w<v} d_w, S[v] = Σ_{w<v} r_w D[w]
@@ -463,7 +467,12 @@ def train_deep(
 
         # --- act: T steps of ε-greedy play for whichever player owns each play's state
         with phase("act"):
-            played = epsilon_greedy_rollout(env, network, epsilon, T, torch.float32,
+            # the network is fixed for the rollout: where the product has no more states than
+            # the rollout has steps, one forward over every state is cheaper than T small ones
+            # (the same values: a row's Q does not depend on the batch it is computed in)
+            acting = tabulated(network, env.num_states, env.device) if env.num_states <= N * T \
+                else network
+            played = epsilon_greedy_rollout(env, acting, epsilon, T, torch.float32,
                                             config.exploration_repeat_mu)
         state, action, successor = played.state, played.action, played.next_state  # [T, N]
         with phase("n_step"):

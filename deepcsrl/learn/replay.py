@@ -28,27 +28,31 @@ class Batch:
 
 
 class ReplayBuffer:
-    """Holds the latest ``capacity`` transitions on ``device``; sampling is uniform."""
+    """Holds the latest ``capacity`` transitions on ``device``; sampling is uniform.
+
+    The fields are packed by type into three tables (:attr:`LAYOUT`), so that a minibatch is
+    three row gathers, not eight: in a large buffer a gather of random rows is mostly cache
+    misses. :attr:`storage` names each field's column(s), ``[capacity, ...]`` views."""
 
     FIELDS = ("state", "action", "reward", "discount", "next_state", "next_owner", "next_mask",
               "loop")
+    LAYOUT = {"state": ("ints", 0), "action": ("ints", 1), "next_state": ("ints", 2),
+              "next_owner": ("ints", 3), "reward": ("reals", 0), "discount": ("reals", 1),
+              "loop": ("flags", 0), "next_mask": ("flags", slice(1, None))}
+    """Field → (table, column): ``ints`` int64 ``[capacity, 4]``, ``reals`` float32
+    ``[capacity, 2]``, ``flags`` bool ``[capacity, 1 + A*]``."""
 
     def __init__(self, capacity: int, num_actions: int, device: torch.device) -> None:
         if capacity < 1:
             raise ValueError(f"replay capacity must be >= 1, got {capacity}")
         self.capacity, self.device = capacity, device
-        long = dict(dtype=torch.int64, device=device)
-        real = dict(dtype=torch.float32, device=device)
-        self.storage = {
-            "state": torch.zeros(capacity, **long),
-            "action": torch.zeros(capacity, **long),
-            "reward": torch.zeros(capacity, **real),
-            "discount": torch.zeros(capacity, **real),
-            "next_state": torch.zeros(capacity, **long),
-            "next_owner": torch.zeros(capacity, **long),
-            "next_mask": torch.zeros(capacity, num_actions, dtype=torch.bool, device=device),
-            "loop": torch.zeros(capacity, dtype=torch.bool, device=device),
+        self.tables = {
+            "ints": torch.zeros(capacity, 4, dtype=torch.int64, device=device),
+            "reals": torch.zeros(capacity, 2, dtype=torch.float32, device=device),
+            "flags": torch.zeros(capacity, 1 + num_actions, dtype=torch.bool, device=device),
         }
+        self.storage = {name: self.tables[table][:, column]
+                        for name, (table, column) in self.LAYOUT.items()}
         self.position = 0  # where the next transition goes
         self.size = 0
 
@@ -59,19 +63,29 @@ class ReplayBuffer:
             fields = {name: value[-self.capacity:] for name, value in fields.items()}
             n = self.capacity
         where = (self.position + torch.arange(n, device=self.device)) % self.capacity
-        for name in self.FIELDS:
-            self.storage[name][where] = fields[name].to(self.storage[name].dtype)
+        self.put(where, fields)
         self.position = (self.position + n) % self.capacity
         self.size = min(self.size + n, self.capacity)
+
+    def put(self, where: torch.Tensor, fields: dict[str, torch.Tensor]) -> None:
+        """Write transitions ``fields`` (each ``[n, ...]``) into rows ``where [n]``."""
+        for name in self.FIELDS:
+            self.storage[name][where] = fields[name].to(self.storage[name].dtype)
+
+    def rows(self, where: torch.Tensor) -> Batch:
+        """The transitions in rows ``where [B]``."""
+        picked = {table: values.index_select(0, where) for table, values in self.tables.items()}
+        return Batch(**{name: picked[table][:, column]
+                        for name, (table, column) in self.LAYOUT.items()})
 
     def sample(self, batch_size: int, generator: torch.Generator) -> Batch:
         if self.size == 0:
             raise ValueError("cannot sample from an empty replay buffer")
         pick = torch.randint(self.size, (batch_size,), generator=generator, device=self.device)
-        return Batch(**{name: self.storage[name][pick] for name in self.FIELDS})
+        return self.rows(pick)
 
     def state_dict(self) -> dict:
-        return {"storage": {k: v[: self.size].cpu() for k, v in self.storage.items()},
+        return {"storage": {k: v[: self.size].clone().cpu() for k, v in self.storage.items()},
                 "position": self.position, "size": self.size}
 
     def load_state_dict(self, saved: dict) -> None:
@@ -97,7 +111,8 @@ class StateActionReplay:
             raise ValueError(f"need slots >= 1, got {slots}")
         self.num_actions, self.slots, self.device = num_actions, slots, device
         keys = num_states * num_actions
-        self.storage = ReplayBuffer(keys * slots, num_actions, device).storage
+        self.buffer = ReplayBuffer(keys * slots, num_actions, device)  # row = key · slots + slot
+        self.storage = self.buffer.storage
         self.writes = torch.zeros(keys, dtype=torch.int64, device=device)  # per key, ever
         self.visited = torch.zeros(keys, dtype=torch.int64, device=device)  # keys seen, in order
         self.size = 0  # keys seen
@@ -113,8 +128,8 @@ class StateActionReplay:
         keep = rank >= torch.repeat_interleave(counts, counts) - self.slots  # the newest slots
         slot = (self.writes[sorted_key] + rank) % self.slots
         where = (sorted_key * self.slots + slot)[keep]
-        for name in ReplayBuffer.FIELDS:
-            self.storage[name][where] = fields[name][order][keep].to(self.storage[name].dtype)
+        picked = order[keep]
+        self.buffer.put(where, {name: value[picked] for name, value in fields.items()})
         new = unique[self.writes[unique] == 0]
         self.visited[self.size:self.size + len(new)] = new
         self.size += len(new)
@@ -129,8 +144,7 @@ class StateActionReplay:
         filled = self.writes[key].clamp(max=self.slots)
         u = torch.rand(batch_size, generator=generator, device=self.device)
         slot = (u * filled).long().clamp(max=self.slots - 1)
-        where = key * self.slots + slot
-        return Batch(**{name: self.storage[name][where] for name in ReplayBuffer.FIELDS})
+        return self.buffer.rows(key * self.slots + slot)
 
     def state_dict(self) -> dict:
         return {"storage": {k: v.cpu() for k, v in self.storage.items()},

@@ -61,6 +61,15 @@ def tolerance_strategy(q_values: Callable[[torch.Tensor], torch.Tensor], env: Ba
     return torch.where(pure[:, None], one_hot, distribution).cpu().numpy()
 
 
+@torch.no_grad()
+def tabulated(q_values: Callable[[torch.Tensor], torch.Tensor], num_states: int,
+              device: torch.device) -> Callable[[torch.Tensor], torch.Tensor]:
+    """``q_values`` of every state computed once, ``[P, A*]``, and looked up by state: for a
+    rollout of many small steps with a fixed network."""
+    table = q_values(torch.arange(num_states, device=device))
+    return lambda states: table.index_select(0, states)
+
+
 def linear_schedule(start: float, end: float, fraction: float) -> float:
     """``start`` at fraction 0, ``end`` from fraction 1 on, linear between."""
     return start + (end - start) * min(max(fraction, 0.0), 1.0)
@@ -180,7 +189,6 @@ def epsilon_greedy_rollout(env: BatchedProductEnv, q_values: Callable[[torch.Ten
     columns: dict[str, list[torch.Tensor]] = {name: [] for name in Rollout.__dataclass_fields__}
     repeating = repeat_mu > 0
     if repeating:
-        plays = torch.arange(N, device=device)
         weights = zeta_weights(repeat_mu, steps)
         lengths_cdf = (weights.cumsum(0) / weights.sum()).to(device=device, dtype=dtype)
         run_action = torch.zeros(N, dtype=torch.int64, device=device)
@@ -193,20 +201,24 @@ def epsilon_greedy_rollout(env: BatchedProductEnv, q_values: Callable[[torch.Ten
         greedy = greedy_actions(q_values(state), mask, owner)
         random = torch.multinomial(mask.to(dtype), 1, generator=env.generator)[:, 0]
         explore = torch.rand(N, generator=env.generator, device=device, dtype=dtype) < epsilon
-        action = torch.where(explore, random, greedy)
-        repeated = torch.zeros_like(explore)
         if repeating:
-            mine = (run_left > 0) & (run_owner == owner)
-            repeated = mine & mask[plays, run_action]
-            run_left = torch.where(mine & ~repeated, 0, run_left)  # unavailable: the run ends
-            open_elsewhere = (run_left > 0) & ~mine  # the other player's run: play greedily
-            start = explore & ~repeated & ~open_elsewhere
+            active = run_left > 0
+            mine = active & (run_owner == owner)  # this play's run is the mover's own
+            repeated = mine & mask.gather(1, run_action[:, None])[:, 0]  # ... and can go on
+            # a run whose action is unavailable ends; while the other player's run lasts, the
+            # mover plays greedily
+            busy = repeated | (active & ~mine)
+            start = explore & ~busy
             drawn = draw_from_cdf(lengths_cdf, torch.rand(N, generator=env.generator,
                                                           device=device, dtype=dtype))
             run_action = torch.where(start, random, run_action)
             run_owner = torch.where(start, owner, run_owner)
-            run_left = torch.where(start, drawn, run_left - repeated.long())  # drawn = n - 1
-            action = torch.where(repeated, run_action, torch.where(start, random, greedy))
+            run_left = torch.where(start, drawn,  # drawn = n − 1 moves still to go
+                                   (run_left - repeated.long()).masked_fill_(~busy, 0))
+            action = torch.where(repeated | start, run_action, greedy)
+        else:
+            repeated = torch.zeros_like(explore)
+            action = torch.where(explore, random, greedy)
         step = env.step(action, check=False)
         for name, value in (("state", state), ("action", action), ("greedy", action == greedy),
                             ("repeated", repeated), ("reward", step.reward),
