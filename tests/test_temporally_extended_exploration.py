@@ -15,6 +15,7 @@ from deepcsrl.learn.rollout import (
     epsilon_greedy_rollout,
     greedy_actions,
     tabulated,
+    uniform_available,
     zeta_weights,
 )
 from deepcsrl.logic import translate
@@ -60,6 +61,24 @@ def test_acting_from_a_table_of_every_state_s_q_plays_exactly_as_the_network(mu)
         plays.append(epsilon_greedy_rollout(env, acting, 0.3, 32, torch.float32, mu))
     for name in Rollout.__dataclass_fields__:
         assert torch.equal(getattr(plays[0], name), getattr(plays[1], name)), name
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_random_actions_are_uniform_over_the_available_ones_as_multinomial_draws_them(dtype):
+    generator = torch.Generator().manual_seed(5)
+    mask = torch.rand(4000, 5, generator=generator) < 0.5
+    mask[:, 2] |= ~mask.any(dim=1)  # every row has an available action
+    drawn = uniform_available(mask, torch.Generator().manual_seed(1), dtype)
+    # the same draws as torch.multinomial from the same generator: earlier runs replay exactly
+    expected = torch.multinomial(mask.to(dtype), 1, generator=torch.Generator().manual_seed(1))
+    assert torch.equal(drawn, expected[:, 0])
+    assert mask[torch.arange(len(mask)), drawn].all()  # never an unavailable action
+    # uniform over the 3 available actions of one mask, 60,000 draws
+    row = torch.tensor([[True, False, True, True, False]]).expand(60000, 5)
+    counts = torch.bincount(uniform_available(row, generator, dtype), minlength=5)
+    assert counts[[1, 4]].sum() == 0
+    shares = counts[[0, 2, 3]].double() / 60000
+    assert torch.allclose(shares, torch.full((3,), 1 / 3, dtype=torch.float64), atol=0.01)
 
 
 def test_a_repeated_action_is_the_run_s_first_and_the_other_player_acts_greedily_meanwhile():

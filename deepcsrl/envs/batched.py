@@ -165,7 +165,8 @@ class BatchedProductEnv:
                              f"product state {int(state[bad])}")
         u = torch.rand(self.num_envs, 1, generator=self.generator, device=self.device,
                        dtype=torch.float64)
-        column = (self._cumulative[state, actions] <= u).sum(dim=1, keepdim=True)  # [N, 1]
+        # how many cumulative probabilities are <= u (the rows are sorted)
+        column = torch.searchsorted(self._cumulative[state, actions], u, right=True)  # [N, 1]
         next_state = self._successors[state, actions].gather(1, column).squeeze(1)
         reward, discount = self._reward[state, actions], self._discount[state, actions]
         self.elapsed += 1

@@ -168,6 +168,18 @@ def draw_from_cdf(cdf: torch.Tensor, uniform: torch.Tensor) -> torch.Tensor:
     return torch.searchsorted(cdf, uniform, right=True).clamp_(max=len(cdf) - 1)
 
 
+def uniform_available(mask: torch.Tensor, generator: torch.Generator,
+                      dtype: torch.dtype) -> torch.Tensor:
+    """One available action per row, uniformly: ``mask [N, A]`` (every row has one) → ``int64
+    [N]``. An exponential race (Gumbel-max): the argmax of ``mask / E`` with ``E ~ Exp(1)`` of
+    ``dtype``. It is how ``torch.multinomial(mask, 1)`` draws, so it consumes ``generator`` the
+    same way and draws the same actions, without multinomial's input checks (two reductions and
+    host syncs per call: three quarters of its time at 64 plays)."""
+    race = torch.empty(mask.shape, dtype=dtype, device=mask.device).exponential_(
+        1.0, generator=generator)
+    return torch.argmax(mask.to(dtype) / race, dim=-1)
+
+
 @torch.no_grad()
 def epsilon_greedy_rollout(env: BatchedProductEnv, q_values: Callable[[torch.Tensor], torch.Tensor],
                            epsilon: float, steps: int, dtype: torch.dtype,
@@ -196,10 +208,10 @@ def epsilon_greedy_rollout(env: BatchedProductEnv, q_values: Callable[[torch.Ten
         run_left = torch.zeros(N, dtype=torch.int64, device=device)  # owner's moves still to go
     for _ in range(steps):
         state = env.state
-        mask = env.action_mask[state]  # [N, A*]
-        owner = env.owner[state]
+        mask = env.action_mask.index_select(0, state)  # [N, A*]
+        owner = env.owner.index_select(0, state)
         greedy = greedy_actions(q_values(state), mask, owner)
-        random = torch.multinomial(mask.to(dtype), 1, generator=env.generator)[:, 0]
+        random = uniform_available(mask, env.generator, dtype)
         explore = torch.rand(N, generator=env.generator, device=device, dtype=dtype) < epsilon
         if repeating:
             active = run_left > 0
