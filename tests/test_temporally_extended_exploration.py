@@ -57,7 +57,7 @@ def test_acting_from_a_table_of_every_state_s_q_plays_exactly_as_the_network(mu)
         env = adversary_env()
         torch.manual_seed(0)
         network = QNetwork(product_state_features(env), env.num_actions)
-        acting = tabulated(network, env.num_states, env.device) if tabulate else network
+        acting = tabulated(network, env) if tabulate else network
         plays.append(epsilon_greedy_rollout(env, acting, 0.3, 32, torch.float32, mu))
     for name in Rollout.__dataclass_fields__:
         assert torch.equal(getattr(plays[0], name), getattr(plays[1], name)), name

@@ -469,9 +469,7 @@ def train_deep(
         with phase("act"):
             # the network is fixed for the rollout: where the product has no more states than
             # the rollout has steps, one forward over every state is cheaper than T small ones
-            # (the same values: a row's Q does not depend on the batch it is computed in)
-            acting = tabulated(network, env.num_states, env.device) if env.num_states <= N * T \
-                else network
+            acting = tabulated(network, env) if env.num_states <= N * T else network
             played = epsilon_greedy_rollout(env, acting, epsilon, T, torch.float32,
                                             config.exploration_repeat_mu)
         state, action, successor = played.state, played.action, played.next_state  # [T, N]

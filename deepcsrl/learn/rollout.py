@@ -61,13 +61,26 @@ def tolerance_strategy(q_values: Callable[[torch.Tensor], torch.Tensor], env: Ba
     return torch.where(pure[:, None], one_hot, distribution).cpu().numpy()
 
 
+@dataclass
+class QTable:
+    """Q-values of every product state ``q [P, A*]`` and each state's greedy action ``greedy
+    [P]``, computed once: what a rollout with a fixed network needs (:func:`tabulated`).
+    Called with states ``[N]`` it returns their rows ``[N, A*]``, like a network."""
+
+    q: torch.Tensor
+    greedy: torch.Tensor
+
+    def __call__(self, states: torch.Tensor) -> torch.Tensor:
+        return self.q.index_select(0, states)
+
+
 @torch.no_grad()
-def tabulated(q_values: Callable[[torch.Tensor], torch.Tensor], num_states: int,
-              device: torch.device) -> Callable[[torch.Tensor], torch.Tensor]:
-    """``q_values`` of every state computed once, ``[P, A*]``, and looked up by state: for a
-    rollout of many small steps with a fixed network."""
-    table = q_values(torch.arange(num_states, device=device))
-    return lambda states: table.index_select(0, states)
+def tabulated(q_values: Callable[[torch.Tensor], torch.Tensor], env: BatchedProductEnv) -> QTable:
+    """``q_values`` of every state of ``env`` and their greedy actions, for a rollout of many
+    small steps with a fixed network (the same values: a row's Q does not depend on the batch
+    it is computed in)."""
+    q = q_values(torch.arange(env.num_states, device=env.device))
+    return QTable(q, greedy_actions(q, env.action_mask, env.owner))
 
 
 def linear_schedule(start: float, end: float, fraction: float) -> float:
@@ -185,7 +198,8 @@ def epsilon_greedy_rollout(env: BatchedProductEnv, q_values: Callable[[torch.Ten
                            epsilon: float, steps: int, dtype: torch.dtype,
                            repeat_mu: float = 0.0) -> Rollout:
     """Every play takes ``steps`` steps; at each, whoever owns the state acts greedily on
-    ``q_values(states) [N, A*]`` (argmax for the controller, argmin for the environment) or, with
+    ``q_values(states) [N, A*]`` (argmax for the controller, argmin for the environment; a
+    :class:`QTable` has them per state already) or, with
     probability ε, uniformly among the available actions. ``dtype`` is that of the random draws
     (it fixes how the generator is consumed, so a learner's runs stay reproducible).
 
@@ -210,7 +224,8 @@ def epsilon_greedy_rollout(env: BatchedProductEnv, q_values: Callable[[torch.Ten
         state = env.state
         mask = env.action_mask.index_select(0, state)  # [N, A*]
         owner = env.owner.index_select(0, state)
-        greedy = greedy_actions(q_values(state), mask, owner)
+        greedy = (q_values.greedy.index_select(0, state) if isinstance(q_values, QTable)
+                  else greedy_actions(q_values(state), mask, owner))
         random = uniform_available(mask, env.generator, dtype)
         explore = torch.rand(N, generator=env.generator, device=device, dtype=dtype) < epsilon
         if repeating:
