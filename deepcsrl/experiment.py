@@ -161,8 +161,9 @@ def grid_table(grid: GridGame, product: ProductGame, values: np.ndarray,
 
 def configured_discounts_check(grid: GridGame, bounds, tolerance: float) -> dict:
     """Is the discounted-optimal strategy at the configured (first) discounts optimal, at the
-    start, on every cell of the grid table, and at every state? Learning with these discounts
-    only makes sense where it is: a learner converging to that strategy is judged there."""
+    start, on every cell of the grid table, and at every state? And its grid mean as a share of
+    the optimum's (``grid_mean_ratio``: the most a learner converging to it can reach there).
+    Learning with these discounts only makes sense where it is optimal where a run is judged."""
     product = bounds.product
     certified = bounds.attempts[0].lower  # certified probability of that strategy
     real = ~product.is_dummy
@@ -171,9 +172,15 @@ def configured_discounts_check(grid: GridGame, bounds, tolerance: float) -> dict
                                              grid_table(grid, product, bounds.upper))
              for c, u in zip(row_c, row_u) if c is not None]
     grid_gap = max((u - c for c, u in cells), default=0.0)
+    # what a run is judged by: its grid mean against the optimum's (lower bounds, as evaluated)
+    optimum_cells = [v for row in grid_table(grid, product, bounds.lower) for v in row
+                     if v is not None]
+    optimum_mean = float(np.mean(optimum_cells)) if optimum_cells else float("nan")
+    mean = float(np.mean([c for c, _ in cells])) if cells else float("nan")
     return {"at_start": bool(bounds.upper[product.start] - certified[product.start] <= tolerance),
             "on_grid": bool(grid_gap <= tolerance), "everywhere": bool(gap <= tolerance),
-            "max_gap": gap, "max_grid_gap": float(grid_gap)}
+            "max_gap": gap, "max_grid_gap": float(grid_gap),
+            "grid_mean_ratio": mean / optimum_mean if optimum_mean > 0 else float("nan")}
 
 
 def optimum(cfg: DictConfig, setup: Setup) -> OptimumBounds:

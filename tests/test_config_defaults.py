@@ -59,7 +59,12 @@ def test_per_game_agent_settings_name_real_fields():
         agent = path.stem.split("_")[0]
         fields = {f.name for f in dataclasses.fields(AGENTS[agent])} | {"name",
                                                                         *RUN_OPTIONS[agent]}
-        unknown = set(OmegaConf.load(path)) - fields
+        settings = OmegaConf.load(path)
+        if path.read_text().startswith("# @package _global_"):  # agent options and root ones
+            root = set(OmegaConf.load(CONFIG_DIR / "config.yaml"))
+            assert set(settings) - {"agent", "defaults"} <= root, path.name
+            settings = settings.get("agent", {})
+        unknown = set(settings) - fields - {"defaults"}  # Hydra's, e.g. a base to extend
         assert not unknown, f"{path.name} sets {sorted(unknown)}, not fields of {agent}"
 
 
@@ -78,6 +83,13 @@ def test_per_game_agent_settings_apply_to_their_agent_and_game_only():
     assert robust.n_step == DeepConfig().n_step and robust.exploration_repeat_mu == 0.0
     assert compose(["+exp=adversary", "agent.n_step=32"]).agent.n_step == 32
     assert compose(["+exp=adversary10", "agent=tabular"]).agent.restart_dead is True
+    # N = 10: adversary's deep recipe, with the grid encoding, and adversary's faster discounts
+    adversary10 = compose(["+exp=adversary10"])
+    assert {**adversary10.agent, "encoding": "one_hot"} == {**adversary}
+    assert adversary10.discounts == compose(["+exp=adversary"]).discounts
+    # ... for deep only: tabular keeps the paper's discounts there, and the command line wins
+    assert compose(["+exp=adversary10", "agent=tabular"]).discounts.gamma_b == 0.9999
+    assert compose(["+exp=adversary10", "discounts.gamma_b=0.995"]).discounts.gamma_b == 0.995
 
 
 def test_tabular_defaults_freeze_at_the_end():

@@ -33,6 +33,10 @@ def test_solve_writes_solution_and_strategy(tmp_path, experiment, optimum):
     assert len(table) == 5 and all(len(row) == 5 for row in table)
     assert table[0][2] is None  # the obstacle
     assert (tmp_path / "strategy.png").stat().st_size > 10_000
+    # the configured discounts' strategy is optimal where runs are judged (within 1.3e-5)
+    check = solution["configured_discounts_optimal"]
+    assert check["at_start"] and check["grid_mean_ratio"] == pytest.approx(1.0, abs=1e-4)
+    assert "grid mean 1.0000x the optimum's" in result.stdout
     if experiment == "adversary":
         assert table[0][3] == pytest.approx(0.2, abs=1e-9)  # the robot's start cell
         assert table[1][0] == 0.0  # a trap

@@ -1,11 +1,11 @@
 # deepcsrl's root config. Pick an experiment with +exp=NAME (configs/exp/), or the parts:
 #   python scripts/solve.py game=adversary spec=phi2
 defaults:
+  - _self_              # first: what follows may set this file's options for its case
   - game: robust
   - spec: phi1
   - agent: deep         # or agent=tabular (the paper's Algorithm 1)
   - optional agent_game: ${agent}_${game}  # an agent's own settings for a game, if it has any
-  - _self_
 
 seed: 0
 device: cpu            # cpu or cuda (learners; the exact solver always runs on the CPU)

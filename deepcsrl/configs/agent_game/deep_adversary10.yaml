@@ -1,8 +1,29 @@
-# @package agent
+# @package _global_
 # Deep minimax-Q on the N = 10 adversary grid (used with game=adversary10 and agent=deep, e.g.
-# +exp=adversary10). The factored grid encoding (robot and adversary row and column) generalises
-# across cells where one embedding per game state does not: at N = 10 it certified 0.36 at the
-# start (the optimum) from 2.4e7 steps on, the one-hot encoding 0 through 4.5e7 steps, and it
-# steps 2.5x faster (measured in session 3, issue 9; the README's "Per-game agent settings").
-# Override with agent.encoding=one_hot.
-encoding: grid
+# +exp=adversary10): the 5x5 adversary recipe (agent_game/deep_adversary.yaml: 64 plays x
+# 128-step returns, eps-z-greedy, 8 gradient steps, no advantage learning, plays restarted at the
+# dead sink, a weight average) with the factored grid encoding (robot and adversary row and
+# column), which generalises across cells where one embedding per game state does not (session
+# 3: one-hot certified 0 through 4.5e7 steps, grid 0.36 at the start from 2.4e7 steps on).
+# Session 14 (issue 9; the README's larger-grids table): on 1.6e8 steps the FINAL strategy
+# certified 0.3465 at the start (0.96x the optimum 0.36) and grid mean 0.170 (0.89x) on seed 0,
+# 0.36 and 0.108 (0.57x: a plateau from 4e7 steps on) on seed 1, ~32 minutes each side by side;
+# on the recipe's 2.4e8 steps seed 0 reached 0.36 / 0.175 (0.92x) at 1.4e8-2.0e8 and fell to
+# 0.34 / 0.134 by the end. The bar (0.99x at the start, 0.9x on the grid) is not met.
+defaults:
+  - deep_adversary
+  - _self_
+
+agent:
+  encoding: grid  # agent.encoding=one_hot to compare
+  total_steps: 160_000_000
+
+# Deep learns with adversary's faster discounts (exp/adversary.yaml), as the recipe does at N = 5:
+# their discounted-optimal strategy is optimal at the start, and its grid mean is 0.9966x the
+# optimum's, the same as with the paper's discounts (python scripts/solve.py +exp=adversary10
+# prints the check). Tabular keeps the paper's, with which its curriculum was tuned (with the
+# faster ones, session 11, seed 1 ended at 0 / 0.26x).
+discounts:
+  gamma_c: 0.99
+  gamma_b: 0.999
+  gamma: 0.99999
