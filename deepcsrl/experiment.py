@@ -175,12 +175,12 @@ def configured_discounts_check(grid: GridGame, bounds, tolerance: float) -> dict
     # what a run is judged by: its grid mean against the optimum's (lower bounds, as evaluated)
     optimum_cells = [v for row in grid_table(grid, product, bounds.lower) for v in row
                      if v is not None]
-    optimum_mean = float(np.mean(optimum_cells)) if optimum_cells else float("nan")
-    mean = float(np.mean([c for c, _ in cells])) if cells else float("nan")
+    optimum_mean = float(np.mean(optimum_cells)) if optimum_cells else 0.0
     return {"at_start": bool(bounds.upper[product.start] - certified[product.start] <= tolerance),
             "on_grid": bool(grid_gap <= tolerance), "everywhere": bool(gap <= tolerance),
             "max_gap": gap, "max_grid_gap": float(grid_gap),
-            "grid_mean_ratio": mean / optimum_mean if optimum_mean > 0 else float("nan")}
+            "grid_mean_ratio": (float(np.mean([c for c, _ in cells])) / optimum_mean
+                                if cells and optimum_mean > 0 else None)}  # None: no grid, or 0
 
 
 def optimum(cfg: DictConfig, setup: Setup) -> OptimumBounds:

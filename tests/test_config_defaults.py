@@ -83,9 +83,12 @@ def test_per_game_agent_settings_apply_to_their_agent_and_game_only():
     assert robust.n_step == DeepConfig().n_step and robust.exploration_repeat_mu == 0.0
     assert compose(["+exp=adversary", "agent.n_step=32"]).agent.n_step == 32
     assert compose(["+exp=adversary10", "agent=tabular"]).agent.restart_dead is True
-    # N = 10: adversary's deep recipe, with the grid encoding, and adversary's faster discounts
+    # N = 10: adversary's deep recipe, with the grid encoding, a shorter schedule, and
+    # adversary's faster discounts
     adversary10 = compose(["+exp=adversary10"])
-    assert {**adversary10.agent, "encoding": "one_hot"} == {**adversary}
+    assert adversary10.agent.encoding == "grid" and adversary10.agent.total_steps == 160_000_000
+    assert {**adversary10.agent, "encoding": "one_hot", "total_steps": adversary.total_steps} \
+        == {**adversary}
     assert adversary10.discounts == compose(["+exp=adversary"]).discounts
     # ... for deep only: tabular keeps the paper's discounts there, and the command line wins
     assert compose(["+exp=adversary10", "agent=tabular"]).discounts.gamma_b == 0.9999

@@ -119,8 +119,9 @@ def describe_solution(summary: dict) -> str:
         lines.append(f"certified by (γ_C, γ_B, γ) = {tuple(s['certified_by'])}")
     check = s["configured_discounts_optimal"]
     lines.append(f"configured discounts' strategy optimal: at start {check['at_start']}, "
-                 f"on the grid {check['on_grid']} (max gap {check['max_grid_gap']:.2e}, grid "
-                 f"mean {check['grid_mean_ratio']:.4f}x the optimum's), "
+                 f"on the grid {check['on_grid']} (max gap {check['max_grid_gap']:.2e}"
+                 + ("" if check["grid_mean_ratio"] is None else
+                    f", grid mean {check['grid_mean_ratio']:.4f}x the optimum's") + "), "
                  f"everywhere {check['everywhere']} (max gap {check['max_gap']:.2e})")
     if s.get("cached_from"):
         lines.append(f"cached       {s['cached_from']} (seconds above: the first solve's)")
