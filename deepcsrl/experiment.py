@@ -159,6 +159,12 @@ def grid_table(grid: GridGame, product: ProductGame, values: np.ndarray,
             for row in grid_indices(grid, product, dra_state, copy)]
 
 
+def grid_mean(table) -> float:
+    """Mean over the cells of a :func:`grid_table` (None cells left out); nan without cells."""
+    values = [v for row in table for v in row if v is not None]
+    return float(np.mean(values)) if values else float("nan")
+
+
 def configured_discounts_check(grid: GridGame, bounds, tolerance: float) -> dict:
     """Is the discounted-optimal strategy at the configured (first) discounts optimal, at the
     start, on every cell of the grid table, and at every state? And its grid mean as a share of
@@ -173,14 +179,13 @@ def configured_discounts_check(grid: GridGame, bounds, tolerance: float) -> dict
              for c, u in zip(row_c, row_u) if c is not None]
     grid_gap = max((u - c for c, u in cells), default=0.0)
     # what a run is judged by: its grid mean against the optimum's (lower bounds, as evaluated)
-    optimum_cells = [v for row in grid_table(grid, product, bounds.lower) for v in row
-                     if v is not None]
-    optimum_mean = float(np.mean(optimum_cells)) if optimum_cells else 0.0
+    optimum_mean = grid_mean(grid_table(grid, product, bounds.lower))
+    ratio = (grid_mean(grid_table(grid, product, certified)) / optimum_mean
+             if optimum_mean > 0 else float("nan"))  # nan > 0 is False: no grid
     return {"at_start": bool(bounds.upper[product.start] - certified[product.start] <= tolerance),
             "on_grid": bool(grid_gap <= tolerance), "everywhere": bool(gap <= tolerance),
             "max_gap": gap, "max_grid_gap": float(grid_gap),
-            "grid_mean_ratio": (float(np.mean([c for c, _ in cells])) / optimum_mean
-                                if cells and optimum_mean > 0 else None)}  # None: no grid, or 0
+            "grid_mean_ratio": float(ratio) if np.isfinite(ratio) else None}  # None: no grid
 
 
 def optimum(cfg: DictConfig, setup: Setup) -> OptimumBounds:

@@ -59,7 +59,7 @@ from deepcsrl.envs import BatchedProductEnv
 from deepcsrl.exact import certified_probability, solve_discounted
 from deepcsrl.exact import q_values as exact_q_values
 from deepcsrl.exact.discounted import value_iteration
-from deepcsrl.experiment import build_setup, evaluated_states, grid_table
+from deepcsrl.experiment import build_setup, evaluated_states, grid_mean, grid_table
 from deepcsrl.games import CONTROLLER
 from deepcsrl.learn.deep import n_step_transitions
 from deepcsrl.learn.networks import (
@@ -76,7 +76,6 @@ from deepcsrl.learn.rollout import (
 )
 from deepcsrl.product import build_product
 from deepcsrl.run.config import agent_config, new_learner
-from deepcsrl.run.evaluation import grid_mean
 
 
 def _certified(setup, product, strategy) -> str:

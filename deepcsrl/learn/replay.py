@@ -34,13 +34,12 @@ class ReplayBuffer:
     three row gathers, not eight: in a large buffer a gather of random rows is mostly cache
     misses. :attr:`storage` names each field's column(s), ``[capacity, ...]`` views."""
 
-    FIELDS = ("state", "action", "reward", "discount", "next_state", "next_owner", "next_mask",
-              "loop")
     LAYOUT = {"state": ("ints", 0), "action": ("ints", 1), "next_state": ("ints", 2),
               "next_owner": ("ints", 3), "reward": ("reals", 0), "discount": ("reals", 1),
               "loop": ("flags", 0), "next_mask": ("flags", slice(1, None))}
     """Field → (table, column): ``ints`` int64 ``[capacity, 4]``, ``reals`` float32
     ``[capacity, 2]``, ``flags`` bool ``[capacity, 1 + A*]``."""
+    FIELDS = tuple(LAYOUT)  # every field of a :class:`Batch`
 
     def __init__(self, capacity: int, num_actions: int, device: torch.device) -> None:
         if capacity < 1:

@@ -25,16 +25,10 @@ from deepcsrl.errors import SolverError
 from deepcsrl.exact import OptimumBounds, certified_probability
 from deepcsrl.exact import q_values as exact_q_values
 from deepcsrl.exact.diagnose import diagnose_strategy
-from deepcsrl.experiment import Setup, evaluated_states, grid_table
+from deepcsrl.experiment import Setup, evaluated_states, grid_mean, grid_table
 from deepcsrl.product import ProductGame
 
 log = logging.getLogger("deepcsrl.training")
-
-
-def grid_mean(table) -> float:
-    """Mean over the cells of a :func:`~deepcsrl.experiment.grid_table` (None cells left out)."""
-    values = [v for row in table for v in row if v is not None]
-    return float(np.mean(values)) if values else float("nan")
 
 
 @dataclass
