@@ -166,9 +166,14 @@ class BatchedProductEnv:
         u = torch.rand(self.num_envs, 1, generator=self.generator, device=self.device,
                        dtype=torch.float64)
         # how many cumulative probabilities are <= u (the rows are sorted)
-        column = torch.searchsorted(self._cumulative[state, actions], u, right=True)  # [N, 1]
-        next_state = self._successors[state, actions].gather(1, column).squeeze(1)
-        reward, discount = self._reward[state, actions], self._discount[state, actions]
+        # one flat (state, action) index and row gathers: a quarter of 2-D indexing's cost
+        pair = torch.add(actions, state, alpha=self.num_actions)  # [N]
+        column = torch.searchsorted(self._cumulative.view(-1, self._cumulative.shape[2])
+                                    .index_select(0, pair), u, right=True)  # [N, 1]
+        next_state = (self._successors.view(-1, self._successors.shape[2]).index_select(0, pair)
+                      .gather(1, column).squeeze(1))
+        reward = self._reward.view(-1).index_select(0, pair)
+        discount = self._discount.view(-1).index_select(0, pair)
         self.elapsed += 1
         truncated = self.elapsed >= self.max_steps
         terminated = self._restarts_at.index_select(0, next_state)

@@ -80,4 +80,6 @@ class QNetwork(nn.Module):
         self.bias = nn.Parameter(torch.zeros(hidden))
 
     def forward(self, state: torch.Tensor) -> torch.Tensor:
-        return self.head(self.embedding(self.index[state]) + self.bias)
+        # index_select, not self.index[state]: the same rows, at a fraction of advanced
+        # indexing's cost per call (three calls per gradient step)
+        return self.head(self.embedding(self.index.index_select(0, state)) + self.bias)
