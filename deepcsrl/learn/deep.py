@@ -49,18 +49,17 @@ from torch import nn
 
 from deepcsrl.envs.batched import BatchedProductEnv
 from deepcsrl.games.game import CONTROLLER, ENVIRONMENT
+from deepcsrl.learn.actor import InlineActor, ProcessActor
 from deepcsrl.learn.networks import QNetwork
 from deepcsrl.learn.relabel import Relabeler
 from deepcsrl.learn.replay import Batch, ReplayBuffer, StateActionReplay, concatenate
 from deepcsrl.learn.rollout import (
     DiscountCurriculum,
-    epsilon_greedy_rollout,
     follow_curriculum,
     greedy_actions,
     greedy_strategy,
     linear_schedule,
     state_values,
-    tabulated,
     tolerance_strategy,
 )
 from deepcsrl.learn.timing import PhaseTimer, untimed
@@ -165,6 +164,15 @@ class DeepConfig(DiscountCurriculum):
     of Q*, for the environment an upper one, and both also reach the greedy action's value when
     the repeated action was the greedy one at the run's first step (see
     :func:`n_step_transitions`)."""
+    act_ahead: bool = False
+    """Start each rollout before the iteration's gradient steps and store it after them (the
+    gradient steps learn from the rollouts before it; the rollout acts with the weights the
+    previous iteration left): one iteration of lag, as in actor-learner architectures, so that
+    acting and learning can run at once (``actor_process``). False: play, store, then learn."""
+    actor_process: bool = False
+    """With ``act_ahead``: play the rollouts in a child process (CPU only) while this one takes
+    the gradient steps — two cores' work, the same rollouts and weights as ``act_ahead`` alone,
+    bit for bit (:mod:`deepcsrl.learn.actor`)."""
     reward_scale: float | None = None
     """Global factor on rewards (null: 1 / the largest reward, i.e. 1/(1-γ_B))."""
     average_horizon: int = 0
@@ -211,6 +219,9 @@ class DeepConfig(DiscountCurriculum):
     def __post_init__(self) -> None:
         if self.loss not in LOSSES:
             raise ValueError(f"loss={self.loss!r} is not one of {LOSSES}")
+        if self.actor_process and not self.act_ahead:
+            raise ValueError("actor_process=true needs act_ahead=true (a process actor plays "
+                             "while this process learns, which only act_ahead's order allows)")
         if self.repeat_returns not in REPEAT_RETURNS:
             raise ValueError(f"repeat_returns={self.repeat_returns!r} is not one of "
                              f"{tuple(REPEAT_RETURNS)}")
@@ -453,25 +464,9 @@ def train_deep(
                else nn.MSELoss())
     loss = torch.tensor(float("nan"))
     balanced = round(config.balanced_replay * config.batch_size)  # of each minibatch
-    while learner.env_steps < config.total_steps:
-        fraction = learner.env_steps / (config.exploration_fraction * config.total_steps)
-        epsilon = linear_schedule(config.epsilon_start, config.epsilon_end, fraction)
-        learning_rate = linear_schedule(config.learning_rate, config.learning_rate_end,
-                                        learner.env_steps / config.total_steps)
-        for group in learner.optimizer.param_groups:
-            group["lr"] = learning_rate
-        action_gap = config.action_gap if config.action_gap_end is None else linear_schedule(
-            config.action_gap, config.action_gap_end, learner.env_steps / config.total_steps)
-        # the env reports rewards and discounts under these
-        shortening = follow_curriculum(env, config, learner.env_steps, config.total_steps)
 
-        # --- act: T steps of ε-greedy play for whichever player owns each play's state
-        with phase("act"):
-            # the network is fixed for the rollout: where the product has no more states than
-            # the rollout has steps, one forward over every state is cheaper than T small ones
-            acting = tabulated(network, env) if env.num_states <= N * T else network
-            played = epsilon_greedy_rollout(env, acting, epsilon, T, torch.float32,
-                                            config.exploration_repeat_mu)
+    def remember(played) -> None:
+        """Store a rollout's n-step transitions (and relabeled siblings) in the replay."""
         state, action, successor = played.state, played.action, played.next_state  # [T, N]
         with phase("n_step"):
             repeats = ({"repeated": played.repeated, "owner": env.owner[state],
@@ -502,43 +497,76 @@ def train_deep(
             buffer.add(**new)
             if learner.table is not None:
                 learner.table.add(**new)
-        learner.env_steps += N * T
 
-        # --- learn: regress Q(s, a) on the minimax double-Q target
-        if buffer.size >= config.learning_starts:
-            for _ in range(config.gradient_steps):
-                with phase("sample"):
-                    batch = buffer.sample(config.batch_size - balanced, learner.generator)
-                    if balanced > 0:  # a share spread evenly over the state-action pairs seen
-                        batch = concatenate(batch, learner.table.sample(balanced,
-                                                                        learner.generator))
-                with phase("targets"):
-                    y = minimax_targets(batch, network, target, config.double_q,
-                                        action_gap, env.action_mask, env.owner,
-                                        value_bound=learner.value_bound if config.clamp_targets
-                                        else None)
-                with phase("update"):
-                    q = network(batch.state).gather(1, batch.action[:, None])[:, 0]
-                    loss = loss_fn(q, y)
-                    learner.optimizer.zero_grad(set_to_none=True)
-                    loss.backward()
-                    nn.utils.clip_grad_norm_(network.parameters(), config.max_grad_norm)
-                    learner.optimizer.step()
-                    learner.gradient_steps += 1
-                    if learner.gradient_steps % config.target_update_every == 0:
-                        follow(target, network, config.target_tau)
+    actor = ProcessActor(env, network) if config.actor_process else InlineActor(env)
+    try:
+        while learner.env_steps < config.total_steps:
+            fraction = learner.env_steps / (config.exploration_fraction * config.total_steps)
+            epsilon = linear_schedule(config.epsilon_start, config.epsilon_end, fraction)
+            learning_rate = linear_schedule(config.learning_rate, config.learning_rate_end,
+                                            learner.env_steps / config.total_steps)
+            for group in learner.optimizer.param_groups:
+                group["lr"] = learning_rate
+            action_gap = (config.action_gap if config.action_gap_end is None else
+                          linear_schedule(config.action_gap, config.action_gap_end,
+                                          learner.env_steps / config.total_steps))
+            # the env reports rewards and discounts under these
+            shortening = follow_curriculum(env, config, learner.env_steps, config.total_steps)
 
-        if learner.averaged is not None:  # the reported network follows the online one slowly
-            follow(learner.averaged, network, min(1.0, N * T / config.average_horizon))
+            # --- act: T steps of ε-greedy play for whichever player owns each play's state
+            # (with act_ahead collected after the gradient steps, which learn from the rollouts
+            # before it)
+            with phase("act"):
+                actor.start(network, epsilon, T, config.exploration_repeat_mu)
+                if not config.act_ahead:
+                    played = actor.finish()
+            if not config.act_ahead:
+                remember(played)
 
-        iteration = learner.env_steps // (N * T)
-        if on_iteration is not None and iteration % log_every == 0:
-            stats = {"epsilon": epsilon, "learning_rate": learning_rate, "action_gap": action_gap,
-                     "horizon_shortening": shortening,
-                     "td_loss": float(loss.detach()),  # the one host sync
-                     "gradient_steps": learner.gradient_steps}
-            if on_iteration(learner, stats) is False:
+            # --- learn: regress Q(s, a) on the minimax double-Q target
+            if buffer.size >= config.learning_starts:
+                for _ in range(config.gradient_steps):
+                    with phase("sample"):
+                        batch = buffer.sample(config.batch_size - balanced, learner.generator)
+                        if balanced > 0:  # a share spread evenly over the state-action pairs
+                            batch = concatenate(batch, learner.table.sample(balanced,
+                                                                            learner.generator))
+                    with phase("targets"):
+                        y = minimax_targets(batch, network, target, config.double_q,
+                                            action_gap, env.action_mask, env.owner,
+                                            value_bound=learner.value_bound if config.clamp_targets
+                                            else None)
+                    with phase("update"):
+                        q = network(batch.state).gather(1, batch.action[:, None])[:, 0]
+                        loss = loss_fn(q, y)
+                        learner.optimizer.zero_grad(set_to_none=True)
+                        loss.backward()
+                        nn.utils.clip_grad_norm_(network.parameters(), config.max_grad_norm)
+                        learner.optimizer.step()
+                        learner.gradient_steps += 1
+                        if learner.gradient_steps % config.target_update_every == 0:
+                            follow(target, network, config.target_tau)
+            if config.act_ahead:
+                with phase("act_wait"):  # what acting costs beyond the gradient steps
+                    played = actor.finish()
+                remember(played)
+            learner.env_steps += N * T
+
+            if learner.averaged is not None:  # the reported network follows the online one
+                follow(learner.averaged, network, min(1.0, N * T / config.average_horizon))
+
+            iteration = learner.env_steps // (N * T)
+            if on_iteration is not None and iteration % log_every == 0:
+                actor.sync()  # the env as the actor left it: what a checkpoint reads
+                stats = {"epsilon": epsilon, "learning_rate": learning_rate,
+                         "action_gap": action_gap, "horizon_shortening": shortening,
+                         "td_loss": float(loss.detach()),  # the one host sync
+                         "gradient_steps": learner.gradient_steps}
+                if on_iteration(learner, stats) is False:
+                    break
+            if stop is not None and stop():  # e.g. Ctrl-C: end at this iteration's boundary
                 break
-        if stop is not None and stop():  # e.g. Ctrl-C: end at this iteration's boundary
-            break
+        actor.sync()
+    finally:
+        actor.close()
     return learner
