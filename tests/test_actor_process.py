@@ -17,11 +17,12 @@ from deepcsrl.product import Discounts, build_product
 ITERATION = 64 * 8  # env steps: 64 plays × 8 steps
 
 
-def gamble_learner(iterations: int, **options):
+def gamble_learner(iterations: int, num_envs: int = 64, n_step: int = 8, **options):
     """The tiny gamble game (optimum 0.6 at the start) with small sizes and εz-greedy."""
     product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
-    env = BatchedProductEnv(product, 64, max_steps=20, seed=0)
-    config = DeepConfig(**{**dict(total_steps=ITERATION * iterations, num_envs=64, n_step=8,
+    env = BatchedProductEnv(product, num_envs, max_steps=20, seed=0)
+    config = DeepConfig(**{**dict(total_steps=num_envs * n_step * iterations,
+                                  num_envs=num_envs, n_step=n_step,
                                   hidden=32, buffer_size=20000, batch_size=256,
                                   learning_starts=1000, learning_rate=3e-3, gradient_steps=4,
                                   epsilon_start=0.5, epsilon_end=0.3, act_ahead=True,
@@ -45,11 +46,18 @@ def assert_same(a: dict, b: dict) -> None:
         assert torch.equal(a[key], b[key]), key
 
 
-def test_the_process_actor_learns_what_acting_ahead_here_learns_bit_for_bit():
-    _, env, config, learner = gamble_learner(30)
+@pytest.mark.parametrize("num_envs, n_step, iterations", [
+    (64, 8, 30),  # 4 product states <= 64 × 8: acting reads a table of every state's Q
+    (1, 2, 60),  # 4 > 1 × 2: acting runs the network on each step's states
+])
+def test_the_process_actor_learns_what_acting_ahead_here_learns_bit_for_bit(num_envs, n_step,
+                                                                            iterations):
+    sizes = dict(num_envs=num_envs, n_step=n_step, learning_starts=16)
+    _, env, config, learner = gamble_learner(iterations, **sizes)
     train_deep(env, config, learner)
     here = outcome(env, learner)
-    _, env, config, learner = gamble_learner(30, actor_process=True)
+    assert learner.gradient_steps > 0
+    _, env, config, learner = gamble_learner(iterations, **sizes, actor_process=True)
     train_deep(env, config, learner)
     assert_same(outcome(env, learner), here)
 
