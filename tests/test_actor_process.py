@@ -83,6 +83,7 @@ def test_the_process_actor_hands_back_the_environment_at_every_callback_and_on_r
     assert_same(outcome(env, learner), whole)
 
 
+@pytest.mark.slow  # ~10-20 s; CI runs it (.ci/run)
 def test_acting_ahead_still_learns_the_tiny_game_to_its_optimum():
     product, env, config, learner = gamble_learner(150, gradient_steps=8)  # untrained: 0
     train_deep(env, config, learner)
