@@ -516,12 +516,10 @@ def train_deep(
             # --- act: T steps of ε-greedy play for whichever player owns each play's state
             # (with act_ahead collected after the gradient steps, which learn from the rollouts
             # before it)
-            with phase("act"):
+            with phase("act"):  # an InlineActor plays here; a process actor starts playing
                 actor.start(network, epsilon, T, config.exploration_repeat_mu)
-                if not config.act_ahead:
-                    played = actor.finish()
             if not config.act_ahead:
-                remember(played)
+                remember(actor.finish())
 
             # --- learn: regress Q(s, a) on the minimax double-Q target
             if buffer.size >= config.learning_starts:
