@@ -49,32 +49,42 @@ def tables_from_spot(
     aps = tuple(sorted({ap.ap_name() for ap in aut.ap()} | set(extra_aps)))
     if len(aps) > MAX_APS:
         raise AutomatonError(f"{len(aps)} propositions; at most {MAX_APS} are supported")
-    minterms = _minterms(aut, aps)
+    holds = _letter_bits(aut, aps)
     num_states, num_sets = aut.num_states(), aut.num_sets()
-    delta = np.full((num_states, len(minterms)), -1, dtype=np.int64)
-    marks = np.zeros((num_states, len(minterms), num_sets), dtype=bool)
+    delta = np.full((num_states, 1 << len(aps)), -1, dtype=np.int64)
+    marks = np.zeros((num_states, 1 << len(aps), num_sets), dtype=bool)
+    # BDD node id -> the letters it holds for, shared by every edge's condition
+    truth = {buddy.bddtrue.id(): np.ones(1 << len(aps), dtype=bool),
+             buddy.bddfalse.id(): np.zeros(1 << len(aps), dtype=bool)}
     for q in range(num_states):
         for edge in aut.out(q):
-            sets = list(edge.acc.sets())
-            for letter, minterm in enumerate(minterms):
-                if (minterm & edge.cond) != buddy.bddfalse:
-                    delta[q, letter] = edge.dst
-                    marks[q, letter, sets] = True
+            letters = _letters_of(edge.cond, holds, truth)
+            delta[q, letters] = edge.dst
+            marks[np.ix_([q], np.flatnonzero(letters), list(edge.acc.sets()))] = True
     if (delta < 0).any():  # cannot happen after spot.complete; guard the invariant anyway
         q, letter = np.argwhere(delta < 0)[0]
         raise AutomatonError(f"state {q} has no edge for letter {letter}")
     return aps, delta, marks, aut.get_init_state_number(), str(aut.get_acceptance())
 
 
-def _minterms(aut: spot.twa_graph, aps: tuple[str, ...]) -> list:
-    """BDD of each letter (bit j set: ``aps[j]`` holds), over ``aut``'s BDD variables."""
-    variables = [buddy.bdd_ithvar(aut.register_ap(ap)) for ap in aps]
-    minterms = [buddy.bddtrue]
-    for variable in variables:  # doubling the list for variable j makes bit j of the index
-        absent = [m & buddy.bdd_not(variable) for m in minterms]
-        present = [m & variable for m in minterms]
-        minterms = absent + present
-    return minterms
+def _letter_bits(aut: spot.twa_graph, aps: tuple[str, ...]) -> dict[int, np.ndarray]:
+    """For each of ``aut``'s BDD variables, the letters (bit j set: ``aps[j]`` holds) in which
+    its proposition holds: ``{variable: bool [2**len(aps)]}``."""
+    letters = np.arange(1 << len(aps))
+    return {aut.register_ap(ap): (letters >> j & 1).astype(bool) for j, ap in enumerate(aps)}
+
+
+def _letters_of(cond, holds: dict[int, np.ndarray], truth: dict[int, np.ndarray]) -> np.ndarray:
+    """The letters (``bool [2**len(aps)]``) that satisfy the BDD ``cond``, evaluated on all of
+    them at once by a descent through its nodes (memoised in ``truth`` by node id, which holds
+    the constants) — not one BDD conjunction per letter, which took ten seconds for an automaton
+    over a dozen propositions."""
+    key = cond.id()
+    if key not in truth:
+        truth[key] = np.where(holds[buddy.bdd_var(cond)],
+                              _letters_of(buddy.bdd_high(cond), holds, truth),
+                              _letters_of(buddy.bdd_low(cond), holds, truth))
+    return truth[key]
 
 
 def to_spot(automaton: RabinAutomaton, bdd_dict=None) -> spot.twa_graph:
