@@ -18,3 +18,24 @@ def _own_optimum_cache(tmp_path_factory, monkeypatch):
     """Every test gets an empty optimum cache (solve.cache_dir's default reads
     DEEPCSRL_CACHE_DIR), so no test reads what another solved, nor the user's ~/.cache."""
     monkeypatch.setenv("DEEPCSRL_CACHE_DIR", str(tmp_path_factory.mktemp("cache")))
+
+
+@pytest.fixture(scope="session")
+def _finished_tiny_run(tmp_path_factory):
+    """One finished ``TINY`` train run (tabular robust, ~8 s), made once per session."""
+    from test_train_command import TINY, train
+
+    run_dir = tmp_path_factory.mktemp("tiny_run")
+    result = train(run_dir, *TINY)
+    assert result.returncode == 0, result.stderr
+    return run_dir
+
+
+@pytest.fixture
+def tiny_run(_finished_tiny_run, tmp_path):
+    """``tmp_path`` holding a copy of a finished ``TINY`` run (checkpoints, results, Hydra's
+    .hydra/), for tests of what a later command does with a run dir."""
+    import shutil
+
+    shutil.copytree(_finished_tiny_run, tmp_path, dirs_exist_ok=True)
+    return tmp_path

@@ -62,6 +62,7 @@ def test_the_process_actor_learns_what_acting_ahead_here_learns_bit_for_bit(num_
     assert_same(outcome(env, learner), here)
 
 
+@pytest.mark.slow  # ~11 s; CI runs it (.ci/run)
 def test_the_process_actor_hands_back_the_environment_at_every_callback_and_on_resume():
     _, env, config, learner = gamble_learner(30)
     train_deep(env, config, learner)

@@ -1,6 +1,8 @@
 """Bad options give one clear line naming the option (exit 2), never a traceback: a table of
 the mistakes users make, run through the commands, and a property test over every option."""
 
+import copy
+import functools
 import subprocess
 import sys
 
@@ -32,12 +34,21 @@ TABLE = [
     (["agent=tabular", "agent.rollout_length=0"], "agent.rollout_length"),
     (["agent=tabular", "agent.lam=2"], "agent.lam"),
     (["train.tolerance=-1"], "train.tolerance"),
+    (["+agent.nonsense=1"], "unknown agent.nonsense"),
+    (["agent=deep", "agent.loss=l1"], "loss='l1'"),
+    (["agent=deep", "agent.encoding=pixels"], "agent.encoding='pixels'"),
 ]
 
 
 def compose_train(overrides):
     with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
         return compose("config", overrides=["+exp=robust", *overrides])
+
+
+@functools.cache
+def composed_agent(agent):
+    """``+exp=robust agent=AGENT`` composed once (Hydra's compose takes ~0.25 s); callers copy."""
+    return compose_train([f"agent={agent}"])
 
 
 def validate(cfg):
@@ -53,7 +64,10 @@ def test_each_mistake_is_refused_naming_its_option(overrides, key):
         validate(compose_train(overrides))
 
 
-@pytest.mark.parametrize(("overrides", "key"), [TABLE[2], TABLE[7], TABLE[8]])
+@pytest.mark.parametrize(("overrides", "key"), [
+    pytest.param(*TABLE[2], marks=pytest.mark.slow),  # ~5 s each (a command imports torch);
+    TABLE[7],                                         # CI runs them (.ci/run)
+    pytest.param(*TABLE[8], marks=pytest.mark.slow)])
 def test_the_command_exits_2_with_one_line_and_leaves_no_empty_run_dir(tmp_path, overrides,
                                                                        key):
     run_dir = tmp_path / "run"
@@ -89,8 +103,9 @@ OPTIONS = ([("tabular", f"agent.{k}", b) for k, b in TabularConfig.RANGES.items(
     lambda option: st.tuples(st.just(option), bad_values(option[2]))))
 def test_random_bad_values_of_every_option_are_refused_naming_it(case):
     (agent, key, _), value = case
-    cfg = compose_train([f"agent={agent}"])
     from omegaconf import OmegaConf, open_dict
+
+    cfg = copy.deepcopy(composed_agent(agent))
 
     with open_dict(cfg):
         OmegaConf.update(cfg, key, value, force_add=True)

@@ -4,6 +4,7 @@ resumed from it certifies that snapshot first, so its history equals an uninterr
 from collections import deque
 
 import numpy as np
+import pytest
 import torch
 
 import deepcsrl.training as training
@@ -46,6 +47,7 @@ class LateCertifier:
         pass
 
 
+@pytest.mark.slow  # ~22 s; CI runs it (.ci/run)
 def test_a_checkpoint_carries_what_is_in_flight_and_a_resume_certifies_it(tmp_path, monkeypatch):
     monkeypatch.setattr(training, "BackgroundCertifier", LateCertifier)
     written = training.write_checkpoint

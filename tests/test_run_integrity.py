@@ -15,25 +15,25 @@ from test_train_command import ROOT, TINY, train
 
 
 def test_resume_with_another_formula_is_refused_and_the_run_dir_keeps_describing_its_run(
-        tmp_path):
-    assert train(tmp_path, *TINY).returncode == 0
-    before = (tmp_path / ".hydra" / "config.yaml").read_text()
-    result = train(tmp_path, *TINY, "train.resume=true", 'spec.formula="GF b & GF c"')
+        tiny_run):
+    before = (tiny_run / ".hydra" / "config.yaml").read_text()
+    result = train(tiny_run, *TINY, "train.resume=true", 'spec.formula="GF b & GF c"')
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert "spec.formula=" in result.stderr and "another run" in result.stderr
-    assert (tmp_path / ".hydra" / "config.yaml").read_text() == before
-    result = train(tmp_path, *TINY, "train.resume=true", "agent.num_envs=128")
+    assert (tiny_run / ".hydra" / "config.yaml").read_text() == before
+    result = train(tiny_run, *TINY, "train.resume=true", "agent.num_envs=128")
     assert result.returncode == 2 and "agent.num_envs=256 there, 128 here" in result.stderr
 
 
-def test_a_fresh_run_refuses_a_dir_that_holds_a_run_unless_told_to_overwrite(tmp_path):
-    assert train(tmp_path, *TINY).returncode == 0
-    result = train(tmp_path, *TINY)
+@pytest.mark.slow  # ~20 s: two commands, one a run; CI runs it (.ci/run)
+def test_a_fresh_run_refuses_a_dir_that_holds_a_run_unless_told_to_overwrite(tiny_run):
+    result = train(tiny_run, *TINY)
     assert result.returncode == 2 and "already holds a run" in result.stderr
     assert "train.resume=true" in result.stderr and "train.overwrite=true" in result.stderr
-    assert train(tmp_path, *TINY, "train.overwrite=true").returncode == 0
+    assert train(tiny_run, *TINY, "train.overwrite=true").returncode == 0
 
 
+@pytest.mark.slow  # ~12 s: two runs; CI runs it (.ci/run)
 def test_runs_started_together_get_their_own_default_run_dirs(tmp_path):
     command = [sys.executable, str(ROOT / "scripts" / "train.py"), *TINY,
                "agent.total_steps=20000"]
@@ -47,12 +47,11 @@ def test_runs_started_together_get_their_own_default_run_dirs(tmp_path):
 @pytest.mark.parametrize("content", [
     pytest.param(b"", marks=pytest.mark.slow),  # 8 s each; CI runs them (.ci/run)
     pytest.param(b"not a checkpoint\n", marks=pytest.mark.slow), "truncated"])
-def test_a_corrupt_checkpoint_is_named_before_any_solving(tmp_path, content):
-    assert train(tmp_path, *TINY).returncode == 0
-    checkpoint = tmp_path / "checkpoint.pt"
+def test_a_corrupt_checkpoint_is_named_before_any_solving(tiny_run, content):
+    checkpoint = tiny_run / "checkpoint.pt"
     data = checkpoint.read_bytes()
     checkpoint.write_bytes(data[: len(data) // 2] if content == "truncated" else content)
-    result = train(tmp_path, *TINY, "train.resume=true")
+    result = train(tiny_run, *TINY, "train.resume=true")
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert "checkpoint.pt is not a readable checkpoint" in result.stderr
     assert "best_checkpoint.pt may still be good" in result.stderr
@@ -70,6 +69,7 @@ def test_a_diverged_run_stops_with_a_message_and_still_writes_its_results(tmp_pa
     assert not (tmp_path / "checkpoint.pt").exists()  # nothing diverged was saved as good
 
 
+@pytest.mark.slow  # ~12 s; CI runs it (.ci/run)
 def test_a_run_shorter_than_eval_every_still_has_a_best_and_a_history(tmp_path):
     assert train(tmp_path, *TINY, "train.eval_every=10000000").returncode == 0
     data = json.loads((tmp_path / "train_result.json").read_text())
@@ -78,6 +78,7 @@ def test_a_run_shorter_than_eval_every_still_has_a_best_and_a_history(tmp_path):
     assert (tmp_path / "best_checkpoint.pt").exists()
 
 
+@pytest.mark.slow  # ~20 s; CI runs it (.ci/run)
 def test_evaluations_keep_their_cadence_when_eval_every_is_shorter_than_logging(tmp_path):
     # a callback every 10 iterations of 256 steps (2,560 steps), an evaluation asked every 1,000
     result = train(tmp_path, *TINY, "agent.total_steps=15000", "train.eval_every=1000")

@@ -44,12 +44,20 @@ def test_solve_writes_solution_and_strategy(tmp_path, experiment, optimum):
 
 def test_bad_config_gives_one_clear_line(tmp_path):
     result = solve(tmp_path, "+exp=robust", "spec.formula=GF q")
-    assert result.returncode == 2
+    assert result.returncode == 2 and "Traceback" not in result.stderr
     assert "['q'] that the game does not have" in result.stderr
-    result = solve(tmp_path, "+exp=robust", "game.start=[0,2]")
-    assert result.returncode == 2 and "obstacle" in result.stderr
-    result = solve(tmp_path, "+exp=robust", "discounts.gamma_c=0.99999")
-    assert result.returncode == 2 and "gamma_c < gamma_b" in result.stderr
+
+
+@pytest.mark.parametrize("override, message", [
+    ("game.start=[0,2]", "obstacle"), ("discounts.gamma_c=0.99999", "gamma_c < gamma_b")])
+def test_a_bad_game_or_discounts_is_named_before_solving(override, message):
+    # what the command builds first (in process: each command above imports torch for ~5 s)
+    from deepcsrl.configs import compose
+    from deepcsrl.errors import DeepCSRLError
+    from deepcsrl.experiment import build_setup
+
+    with pytest.raises(DeepCSRLError, match=message):  # the command prints it as one line
+        build_setup(compose(["+exp=robust", override]))
 
 
 def test_a_users_config_dir_adds_experiments_beside_the_shipped_ones(tmp_path):

@@ -79,6 +79,7 @@ def test_resume_gives_the_same_q_table_as_an_uninterrupted_run(tmp_path):
     assert torch.equal(a["q"], b["q"])
 
 
+@pytest.mark.slow  # ~25 s: a deep run; CI runs it (.ci/run)
 def test_deep_is_the_default_agent_and_writes_its_files(tmp_path):
     result = train(tmp_path, *TINY_DEEP)
     assert result.returncode == 0, result.stderr
@@ -108,6 +109,7 @@ def test_deep_resume_gives_the_same_network_as_an_uninterrupted_run(tmp_path):
         assert torch.equal(tensor, b["network"][name]), name
 
 
+@pytest.mark.slow  # ~12 s; CI runs it (.ci/run)
 def test_an_interrupted_run_still_writes_its_checkpoint_and_results(tmp_path):
     run_dir, log = tmp_path / "run", tmp_path / "output.txt"
     with log.open("w") as output:  # a file, not a pipe: nobody reads while it runs
@@ -130,16 +132,10 @@ def test_an_interrupted_run_still_writes_its_checkpoint_and_results(tmp_path):
     assert saved["learner"]["env_steps"] == data["env_steps"]
 
 
-def test_bad_configs_fail_clearly(tmp_path):
-    result = train(tmp_path, "+exp=robust", "+agent.nonsense=1")
-    assert result.returncode == 2 and "unknown agent.nonsense" in result.stderr
+def test_bad_resumes_fail_clearly(tmp_path, tiny_run):
+    # (bad option values: tests/test_bad_options.py, in process and through the command)
     result = train(tmp_path / "fresh", "+exp=robust", "train.resume=true")
     assert result.returncode == 2 and "no " in result.stderr and "checkpoint.pt" in result.stderr
-    result = train(tmp_path, "+exp=robust", "agent=deep", "agent.loss=l1")
-    assert result.returncode == 2 and "loss='l1'" in result.stderr
-    result = train(tmp_path, "+exp=robust", "agent=deep", "agent.encoding=pixels")
-    assert result.returncode == 2 and "agent.encoding='pixels'" in result.stderr
-    # a checkpoint of one agent is not resumed by another
-    assert train(tmp_path / "run", *TINY).returncode == 0
-    result = train(tmp_path / "run", *TINY_DEEP[1:], "+exp=robust", "train.resume=true")
+    # a checkpoint of one agent (tiny_run: tabular) is not resumed by another
+    result = train(tiny_run, *TINY_DEEP[1:], "+exp=robust", "train.resume=true")
     assert result.returncode == 2 and "agent.name='tabular'" in result.stderr

@@ -45,6 +45,8 @@ def agent_config(agent: DictConfig):
     if unknown:
         raise ConfigError(f"unknown agent.{unknown[0]} for agent={agent.name}; known: "
                           f"{sorted(fields)}")
+    if "encoding" in agent and agent.encoding not in ENCODINGS:  # before any solving
+        raise ConfigError(f"agent.encoding={agent.encoding!r} is not one of {ENCODINGS}")
     try:
         return build_config(config_type, {k: v for k, v in agent.items() if k in fields},
                             "agent")
@@ -92,9 +94,7 @@ def check_train_options(cfg: DictConfig) -> None:
 def new_learner(cfg: DictConfig, config, env: BatchedProductEnv, setup: Setup):
     if cfg.agent.name == "tabular":
         return TabularLearner.fresh(env, config)
-    encoding = cfg.agent.get("encoding", "one_hot")
-    if encoding not in ENCODINGS:
-        raise ConfigError(f"agent.encoding={encoding!r} is not one of {ENCODINGS}")
+    encoding = cfg.agent.get("encoding", "one_hot")  # checked by agent_config
     if encoding == "product":
         features = product_state_features(env)
     else:
