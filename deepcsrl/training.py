@@ -10,7 +10,8 @@ Files in the run directory:
   ``charts/learning_rate`` and ``charts/gradient_steps`` (deep), ``charts/SPS``,
   ``charts/q_start``, ``eval/certified_probability`` (at the start state),
   ``eval/best_certified_probability``, ``eval/certified_grid_mean``, ``eval/wrong_states`` and
-  ``eval/worst_gap`` (the greedy strategy against the exact discounted game), ``eval/seconds``
+  ``eval/worst_gap`` (the greedy strategy against the exact discounted game, where plays from the
+  start go), ``eval/grid_wrong_states`` (where plays from any grid cell go), ``eval/seconds``
   (the certification's wall time), ``eval/mixed_certified_probability/tolerance_τ``, the
   strategy figure at every evaluation, and the hyper-parameters.
 * ``checkpoint.pt`` (latest, atomic: learner state, env state, generators, history, and the
@@ -117,9 +118,12 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
         if cfg.train.figure_every_eval:
             scalars.image("eval/strategy", figures.strategy_path, result.env_steps)
         log.info("evaluation at %s env steps: certified %.4f at the start (optimum %s), grid "
-                 "mean %.4f, %s wrong states (%.1f s)", f"{result.env_steps:,}", result.start,
+                 "mean %.4f, %s wrong states (%s from the grid's cells) (%.1f s)",
+                 f"{result.env_steps:,}", result.start,
                  "unknown" if bounds is None else f"{evaluator.optimum:.4f}", result.grid_mean,
-                 "?" if result.wrong_states is None else result.wrong_states, result.seconds)
+                 "?" if result.wrong_states is None else result.wrong_states,
+                 "?" if result.grid_wrong_states is None else result.grid_wrong_states,
+                 result.seconds)
 
     def certify(snapshot, state_then) -> None:
         """Certify ``snapshot`` here and now, or hand it to the background process (entered
@@ -218,6 +222,7 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
                   "q_value": q_start(learner)},
         "best": record.best,
         "strategy": {"tolerance": evaluator.tolerance, "wrong_states": final.wrong_states,
+                     "grid_wrong_states": final.grid_wrong_states,
                      "worst_gap": final.worst_gap, "mixed_certified_probability": final.mixed},
         "grid": {"certified_probability": final.grid, "optimum_lower": evaluator.optimum_grid,
                  "certified_mean": final.grid_mean, "optimum_mean": evaluator.optimum_grid_mean},

@@ -58,6 +58,7 @@ def test_writes_results_checkpoints_and_tensorboard(tmp_path):
             images += len(accumulator.Images("eval/strategy"))
     assert {"losses/td_loss", "charts/epsilon", "charts/SPS", "charts/q_start",
             "eval/certified_probability", "eval/wrong_states", "eval/worst_gap",
+            "eval/grid_wrong_states",
             "eval/seconds", "eval/mixed_certified_probability/tolerance_0.001"} <= tags
     assert all(0 <= h["mixed_certified_probability"]["0.001"] <= 1 for h in data["history"])
     assert images == len(data["history"])  # every evaluation, the final one included

@@ -64,6 +64,10 @@ class Evaluation:
     seconds: float
     error: str | None = None
     """Why the exact module could not certify this strategy (then the numbers are nan)."""
+    grid_wrong_states: int | None = None
+    """Like ``wrong_states``, over the controller states reachable from every evaluated state
+    (the start and the grid table's): a strategy right from the start can still be wrong where
+    plays from other cells go, which is what lowers the grid mean."""
 
 
 class Evaluator:
@@ -109,8 +113,10 @@ class Evaluator:
         certification failed."""
         started = time.perf_counter()
         product = self.product
-        diagnosis = (None if self.exact_q is None
-                     else diagnose_strategy(product, snapshot.greedy, self.exact_q))
+        diagnosis, grid_diagnosis = (
+            (None, None) if self.exact_q is None else
+            (diagnose_strategy(product, snapshot.greedy, self.exact_q),
+             diagnose_strategy(product, snapshot.greedy, self.exact_q, starts=self.sources)))
         try:
             certified, error = certified_probability(product, snapshot.strategy, self.sources,
                                                      self.setup.exact_backend), None
@@ -126,7 +132,8 @@ class Evaluator:
                           float(certified[product.start]), table, grid_mean(table),
                           None if diagnosis is None else diagnosis.wrong_states,
                           float("nan") if diagnosis is None else diagnosis.worst_gap,
-                          mixed, time.perf_counter() - started, error)
+                          mixed, time.perf_counter() - started, error,
+                          None if grid_diagnosis is None else grid_diagnosis.wrong_states)
 
     def _mixed(self, tau: str, strategy: np.ndarray) -> float:
         """Certified probability at the start of the mixed strategy at ``tau`` (nan on failure)."""
@@ -246,6 +253,7 @@ class Record:
                              "certified_grid_mean": evaluation.grid_mean,
                              "wrong_states": evaluation.wrong_states,
                              "worst_gap": evaluation.worst_gap,
+                             "grid_wrong_states": evaluation.grid_wrong_states,
                              "mixed_certified_probability": evaluation.mixed,
                              **({"error": evaluation.error} if evaluation.error else {})})
         if may_be_best and evaluation.start > self.best["certified_probability"]:

@@ -42,6 +42,8 @@ class ScalarLogger:
         if result.wrong_states is not None:  # diagnosed against the exact optimum
             self.writer.add_scalar("eval/wrong_states", result.wrong_states, step)
             self.writer.add_scalar("eval/worst_gap", result.worst_gap, step)
+        if result.grid_wrong_states is not None:
+            self.writer.add_scalar("eval/grid_wrong_states", result.grid_wrong_states, step)
         for tau, value in result.mixed.items():
             self.writer.add_scalar(f"eval/mixed_certified_probability/tolerance_{tau}", value,
                                    step)

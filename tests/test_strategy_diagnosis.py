@@ -1,0 +1,63 @@
+"""The diagnosis every evaluation reports: wrong controller states where plays from the start go
+(``wrong_states``) and where plays from any grid cell go (``grid_wrong_states``), counted against
+the exact discounted game's Q-values on the adversary case study."""
+
+import numpy as np
+import pytest
+
+from deepcsrl.configs import compose
+from deepcsrl.exact.certify import fix_strategy
+from deepcsrl.exact.diagnose import diagnose_strategy
+from deepcsrl.exact.mdp import MDP, reachable_from
+from deepcsrl.experiment import build_setup, optimum
+from deepcsrl.games.game import CONTROLLER
+from deepcsrl.run.evaluation import Evaluator, Record, Snapshot
+
+
+@pytest.fixture(scope="module")
+def adversary():
+    cfg = compose(["+exp=adversary"])
+    setup = build_setup(cfg)
+    bounds = optimum(cfg, setup)
+    evaluator = Evaluator(setup, bounds.product, bounds)
+    exact_q = evaluator.exact_q  # [P, A*], nan where an action is not available
+    best = np.where(np.isnan(exact_q), -np.inf, exact_q).argmax(axis=1)  # [P]
+    return evaluator, best
+
+
+def reached(product, strategy, starts):
+    sources = np.zeros(product.num_states, dtype=bool)
+    sources[starts] = True
+    mask = fix_strategy(product, strategy, CONTROLLER)
+    return reachable_from(MDP(product.successors, product.probabilities, mask), sources)
+
+
+def test_the_exact_greedy_strategy_has_no_wrong_state_anywhere(adversary):
+    evaluator, best = adversary
+    result = evaluator.certify(Snapshot(0, best, best, {}))
+    assert result.wrong_states == 0 and result.grid_wrong_states == 0
+    assert result.start == pytest.approx(0.2, abs=1e-9)
+
+
+def test_a_wrong_action_off_the_start_plays_counts_only_for_the_grid(adversary):
+    evaluator, best = adversary
+    product, exact_q = evaluator.product, evaluator.exact_q
+    from_start = reached(product, best, [product.start])
+    from_grid = reached(product, best, evaluator.sources)
+    # a controller state only plays from other cells reach, with an action worse than the best
+    gaps = np.nanmax(exact_q, axis=1)[:, None] - exact_q  # [P, A*]
+    candidates = [x for x in np.flatnonzero(from_grid & ~from_start
+                                            & (product.owner == CONTROLLER)
+                                            & ~product.is_dummy)
+                  if np.nanmax(gaps[x]) > 1e-6]
+    assert candidates, "the case study has such states (its grid reaches beyond the start's plays)"
+    state = candidates[0]
+    wrong = best.copy()
+    wrong[state] = int(np.nanargmax(gaps[state]))
+    result = evaluator.certify(Snapshot(0, wrong, wrong, {}))
+    assert result.wrong_states == 0 and result.grid_wrong_states == 1
+    direct = diagnose_strategy(product, wrong, exact_q, starts=evaluator.sources)
+    assert direct.wrong_states == 1 and direct.worst_gap == pytest.approx(np.nanmax(gaps[state]))
+    record = Record()
+    record.add(result)
+    assert record.history[0]["grid_wrong_states"] == 1 and record.history[0]["wrong_states"] == 0
