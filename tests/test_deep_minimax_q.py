@@ -103,7 +103,8 @@ def reference_transitions(rewards, discounts, states, next_states, greedy, cut, 
 
 
 @pytest.mark.parametrize("consistent", [False, True])
-@pytest.mark.parametrize("repeat_players", [None, (CONTROLLER,), (CONTROLLER, ENVIRONMENT)])
+@pytest.mark.parametrize("repeat_players", [None, (CONTROLLER,), (ENVIRONMENT,),
+                                            (CONTROLLER, ENVIRONMENT)])
 def test_n_step_transitions_match_the_step_by_step_definition(consistent, repeat_players):
     generator = torch.Generator().manual_seed(3)
     T, N = 24, 9

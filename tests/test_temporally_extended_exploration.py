@@ -173,8 +173,12 @@ def test_repeat_players_choose_whose_transitions_run_through_their_repeats():
                                                  repeat_players=players)
         assert ends[1, 0] == 3 and returns[1, 0] == pytest.approx(2 + 0.5 * 4)
         assert ends[0, 0] == 1  # the controller's greedy move stops before the exploring one
+    returns, _, ends, _ = n_step_transitions(*args, repeated=repeated, owner=owner,
+                                             repeat_players=(ENVIRONMENT,))
+    assert ends[1, 0] == 4 and returns[1, 0] == pytest.approx(both[1, 0])  # as with both
+    assert DeepConfig(repeat_returns="environment").repeat_returns == "environment"
     with pytest.raises(ValueError, match="repeat_returns"):
-        DeepConfig(repeat_returns="environment")
+        DeepConfig(repeat_returns="adversary")
 
 
 def test_mu_must_be_zero_or_above_one():

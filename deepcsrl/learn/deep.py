@@ -66,7 +66,8 @@ from deepcsrl.learn.timing import PhaseTimer, untimed
 from deepcsrl.options import check_ranges
 
 LOSSES = ("huber", "mse")
-REPEAT_RETURNS = {"both": (CONTROLLER, ENVIRONMENT), "controller": (CONTROLLER,), "none": ()}
+REPEAT_RETURNS = {"both": (CONTROLLER, ENVIRONMENT), "controller": (CONTROLLER,),
+                  "environment": (ENVIRONMENT,), "none": ()}
 """``repeat_returns`` → the players whose n-step transitions run on through their own repeats."""
 
 
@@ -158,12 +159,12 @@ class DeepConfig(DiscountCurriculum):
     al. use μ = 2. Otherwise above 1."""
     repeat_returns: str = "both"
     """With εz-greedy: whose n-step transitions run on through that player's own repeated
-    exploratory moves — ``both`` players', only the ``controller``'s, or ``none`` (repeats
-    explore only; returns stop at them like at any non-greedy move). Such a return is that of
-    repeating the action, not of the greedy play after it: for the controller a lower estimate
-    of Q*, for the environment an upper one, and both also reach the greedy action's value when
-    the repeated action was the greedy one at the run's first step (see
-    :func:`n_step_transitions`)."""
+    exploratory moves — ``both`` players', only the ``controller``'s or the ``environment``'s,
+    or ``none`` (repeats explore only; returns stop at them like at any non-greedy move). Such
+    a return is that of repeating the action, not of the greedy play after it: for the
+    controller a lower estimate of Q*, for the environment an upper one, and both also reach the
+    greedy action's value when the repeated action was the greedy one at the run's first step
+    (see :func:`n_step_transitions`)."""
     act_ahead: bool = False
     """Start each rollout before the iteration's gradient steps and store it after them (the
     gradient steps learn from the rollouts before it; the rollout acts with the weights the
