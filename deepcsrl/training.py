@@ -43,6 +43,7 @@ from deepcsrl.run.checkpoints import (
     CHECKPOINT_VERSION,
     checkpoint_state,
     hydra_files,
+    run_dir_lock,
     run_identity,
     write_checkpoint,
 )
@@ -70,9 +71,15 @@ def certify_in_background(cfg: DictConfig, product) -> bool:
 
 
 def train(cfg: DictConfig, out_dir: str | Path) -> dict:
-    """Run the configured experiment's learner; returns what ``train_result.json`` holds."""
+    """Run the configured experiment's learner; returns what ``train_result.json`` holds. The run
+    dir is locked meanwhile: another train command started there is refused
+    (:func:`~deepcsrl.run.checkpoints.run_dir_lock`)."""
+    with run_dir_lock(Path(out_dir)):
+        return _train(cfg, Path(out_dir))
+
+
+def _train(cfg: DictConfig, out_dir: Path) -> dict:
     started = time.perf_counter()
-    out_dir = Path(out_dir)
     run = build_run(cfg, out_dir)
     learner, env, product, bounds = run.learner, run.env, run.product, run.bounds
     evaluator = Evaluator(run.setup, product, bounds, float(cfg.train.tolerance),

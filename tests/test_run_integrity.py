@@ -4,6 +4,7 @@ still writes its results, an interrupted run stops at a clean boundary and resum
 and the reported numbers (history, best, seconds) count what happened."""
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -23,6 +24,34 @@ def test_resume_with_another_formula_is_refused_and_the_run_dir_keeps_describing
     assert (tiny_run / ".hydra" / "config.yaml").read_text() == before
     result = train(tiny_run, *TINY, "train.resume=true", "agent.num_envs=128")
     assert result.returncode == 2 and "agent.num_envs=256 there, 128 here" in result.stderr
+
+
+def test_a_run_dir_in_use_is_refused_and_kept_as_it_is(tiny_run):
+    from deepcsrl.run.checkpoints import LOCK_NAME, run_dir_lock
+
+    before = {p.name: p.read_bytes() for p in tiny_run.rglob("*") if p.is_file()}
+    with run_dir_lock(tiny_run):  # as a train command running there holds it
+        assert f"pid {os.getpid()}" in (tiny_run / LOCK_NAME).read_text()
+        result = train(tiny_run, *TINY, "train.resume=true")
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "is in use by a train command running now" in result.stderr
+    assert f"pid {os.getpid()}" in result.stderr
+    after = {p.name: p.read_bytes() for p in tiny_run.rglob("*")
+             if p.is_file() and p.suffix != ".log"}  # (the refusal is logged)
+    assert after == {name: data for name, data in before.items() if not name.endswith(".log")}
+    assert not (tiny_run / LOCK_NAME).exists()  # released and removed
+
+
+def test_the_lock_refuses_a_second_holder_until_released(tmp_path):
+    from deepcsrl.experiment import ConfigError
+    from deepcsrl.run.checkpoints import run_dir_lock
+
+    with run_dir_lock(tmp_path):
+        with pytest.raises(ConfigError, match="in use by a train command"):
+            with run_dir_lock(tmp_path):
+                pass
+    with run_dir_lock(tmp_path):  # free again
+        pass
 
 
 @pytest.mark.slow  # ~20 s: two commands, one a run; CI runs it (.ci/run)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import os
 from pathlib import Path
 
 import torch
@@ -97,6 +98,48 @@ def _restore_hydra_files(out_dir: Path, saved: dict | None) -> None:
     for name, text in (saved or {}).get("hydra_files", {}).items():
         write_atomic(out_dir / ".hydra" / name, lambda temporary, t=text: Path(temporary)
                      .write_text(t))
+
+
+LOCK_NAME = ".train.lock"
+
+
+@contextlib.contextmanager
+def run_dir_lock(out_dir: Path):
+    """Hold ``out_dir/.train.lock`` while a train command uses the dir, so that a second command
+    started in the same dir (the same ``hydra.run.dir`` twice, before the first has written a
+    checkpoint) is refused at once instead of both writing one run's files (the refused start
+    puts back the ``.hydra`` files Hydra rewrote for it, from the checkpoint, once there is
+    one). An advisory ``flock``, released when this process ends however it ends; the file is
+    removed on the way out (so a failed start still leaves no run dir). Where ``fcntl`` is
+    missing (Windows): no lock."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / LOCK_NAME
+    handle = path.open("a+")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        handle.seek(0)
+        holder = handle.read().strip() or "another process"
+        handle.close()
+        with contextlib.suppress(Exception):  # Hydra rewrote .hydra/ for this start: undo it
+            _restore_hydra_files(out_dir, torch.load(out_dir / "checkpoint.pt",
+                                                     weights_only=False, map_location="cpu"))
+        raise ConfigError(f"{out_dir} is in use by a train command running now ({holder}); "
+                          "wait for it, or choose another hydra.run.dir") from None
+    try:
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"pid {os.getpid()}\n")
+        handle.flush()
+        yield
+    finally:
+        path.unlink(missing_ok=True)  # removed before it is released
+        handle.close()
 
 
 def check_run_dir(cfg: DictConfig, out_dir: Path) -> dict | None:
