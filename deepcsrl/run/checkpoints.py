@@ -93,11 +93,14 @@ def hydra_files(out_dir: Path) -> dict[str, str]:
     return {f.name: f.read_text() for f in sorted(folder.glob("*.yaml"))} if folder.is_dir() else {}
 
 
-def _restore_hydra_files(out_dir: Path, saved: dict | None) -> None:
-    """Put back the ``.hydra`` files of the run a refused start would have mislabeled."""
-    for name, text in (saved or {}).get("hydra_files", {}).items():
-        write_atomic(out_dir / ".hydra" / name, lambda temporary, t=text: Path(temporary)
-                     .write_text(t))
+def _restore_hydra_files(out_dir: Path) -> None:
+    """Put back the ``.hydra`` files of the run a refused start would have mislabeled, from the
+    dir's checkpoint (nothing when there is none or it cannot be read)."""
+    with contextlib.suppress(Exception):
+        saved = torch.load(out_dir / "checkpoint.pt", weights_only=False, map_location="cpu")
+        for name, text in (saved or {}).get("hydra_files", {}).items():
+            write_atomic(out_dir / ".hydra" / name, lambda temporary, t=text: Path(temporary)
+                         .write_text(t))
 
 
 LOCK_NAME = ".train.lock"
@@ -126,9 +129,7 @@ def run_dir_lock(out_dir: Path):
         handle.seek(0)
         holder = handle.read().strip() or "another process"
         handle.close()
-        with contextlib.suppress(Exception):  # Hydra rewrote .hydra/ for this start: undo it
-            _restore_hydra_files(out_dir, torch.load(out_dir / "checkpoint.pt",
-                                                     weights_only=False, map_location="cpu"))
+        _restore_hydra_files(out_dir)  # Hydra rewrote .hydra/ for this start: undo it
         raise ConfigError(f"{out_dir} is in use by a train command running now ({holder}); "
                           "wait for it, or choose another hydra.run.dir") from None
     try:
@@ -153,16 +154,12 @@ def check_run_dir(cfg: DictConfig, out_dir: Path) -> dict | None:
         try:
             return load_checkpoint(checkpoint, cfg)
         except ConfigError:
-            with contextlib.suppress(Exception):
-                _restore_hydra_files(out_dir, torch.load(checkpoint, weights_only=False,
-                                                         map_location="cpu"))
+            _restore_hydra_files(out_dir)
             raise
     held = [name for name in ("train_result.json", "checkpoint.pt")
             if (out_dir / name).exists()]
     if held and not cfg.train.overwrite:
-        with contextlib.suppress(Exception):
-            _restore_hydra_files(out_dir, torch.load(checkpoint, weights_only=False,
-                                                     map_location="cpu"))
+        _restore_hydra_files(out_dir)
         raise ConfigError(f"{out_dir} already holds a run ({held[0]}): continue it with "
                           f"train.resume=true, replace it with train.overwrite=true, or choose "
                           f"another hydra.run.dir")
