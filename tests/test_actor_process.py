@@ -8,7 +8,7 @@ from test_tabular_minimax_q import gamble
 
 from deepcsrl.envs import BatchedProductEnv
 from deepcsrl.exact import certified_probability
-from deepcsrl.learn.actor import ProcessActor
+from deepcsrl.learn.actor import ProcessActor, use_process_actor
 from deepcsrl.learn.deep import DeepConfig, DeepLearner, train_deep
 from deepcsrl.learn.networks import one_hot_game_features, product_features
 from deepcsrl.logic import translate
@@ -18,7 +18,8 @@ ITERATION = 64 * 8  # env steps: 64 plays × 8 steps
 
 
 def gamble_learner(iterations: int, num_envs: int = 64, n_step: int = 8, **options):
-    """The tiny gamble game (optimum 0.6 at the start) with small sizes and εz-greedy."""
+    """The tiny gamble game (optimum 0.6 at the start) with small sizes and εz-greedy, acting
+    ahead in this process unless ``actor_process=True``."""
     product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
     env = BatchedProductEnv(product, num_envs, max_steps=20, seed=0)
     config = DeepConfig(**{**dict(total_steps=num_envs * n_step * iterations,
@@ -26,7 +27,7 @@ def gamble_learner(iterations: int, num_envs: int = 64, n_step: int = 8, **optio
                                   hidden=32, buffer_size=20000, batch_size=256,
                                   learning_starts=1000, learning_rate=3e-3, gradient_steps=4,
                                   epsilon_start=0.5, epsilon_end=0.3, act_ahead=True,
-                                  exploration_repeat_mu=2.0), **options})
+                                  actor_process=False, exploration_repeat_mu=2.0), **options})
     learner = DeepLearner(env, config, product_features(env, one_hot_game_features(4)), seed=0)
     env.reset()
     return product, env, config, learner
@@ -99,6 +100,20 @@ def test_a_process_actor_needs_acting_ahead_and_the_cpu():
     env.device = torch.device("meta")  # any device that is not the CPU
     with pytest.raises(ValueError, match="plays in another CPU process"):
         ProcessActor(env, learner.network)
+
+
+@pytest.mark.parametrize("act_ahead, device, cores, chosen", [
+    (True, "cpu", 2, True),  # acting ahead on two cores: the child process plays
+    (True, "cpu", 1, False),  # one core: nothing to overlap with
+    (False, "cpu", 16, False),  # play-then-learn never overlaps
+    (True, "meta", 16, False),  # not the CPU: the child process could not play there
+])
+def test_by_default_the_machine_decides_where_rollouts_are_played(act_ahead, device, cores,
+                                                                  chosen):
+    assert DeepConfig().actor_process is None
+    assert use_process_actor(None, act_ahead, torch.device(device), cores) is chosen
+    assert use_process_actor(True, True, torch.device("cpu"), 1) is True  # asked for: kept
+    assert use_process_actor(False, True, torch.device("cpu"), 16) is False
 
 
 def test_a_dead_actor_process_is_reported_not_waited_for():

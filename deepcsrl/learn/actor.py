@@ -16,6 +16,8 @@ While a process actor plays, the parent's environment is not stepped: its ``stat
 from __future__ import annotations
 
 import copy
+import logging
+import os
 import pickle
 import signal
 
@@ -26,6 +28,33 @@ from deepcsrl.envs.batched import BatchedProductEnv
 from deepcsrl.learn.rollout import Rollout, epsilon_greedy_rollout, tabulated
 
 ROLLOUT_FIELDS = tuple(Rollout.__dataclass_fields__)
+log = logging.getLogger(__name__)
+
+
+def usable_cores() -> int:
+    """CPU cores this process may run on (its affinity where the OS has one, e.g. a container's
+    or ``taskset``'s limit; else all of the machine's)."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
+def use_process_actor(actor_process: bool | None, act_ahead: bool, device: torch.device,
+                      cores: int | None = None) -> bool:
+    """Whether a deep run plays its rollouts in a child process. ``actor_process`` True or
+    False decides; None decides by the machine: yes when acting ahead (the only order in which
+    acting and learning overlap), on the CPU, with at least two ``cores`` (default
+    :func:`usable_cores`). Either actor computes the same run, so this only decides its speed."""
+    if actor_process is not None:
+        return actor_process
+    if not act_ahead or torch.device(device).type != "cpu":
+        return False
+    cores = usable_cores() if cores is None else cores
+    chosen = cores >= 2
+    log.info("act_ahead: playing rollouts %s (%d usable CPU cores; agent.actor_process=true or "
+             "false decides instead)", "in a child process" if chosen else "in this process",
+             cores)
+    return chosen
 
 
 def play(env: BatchedProductEnv, network: nn.Module, epsilon: float, steps: int,

@@ -49,7 +49,7 @@ from torch import nn
 
 from deepcsrl.envs.batched import BatchedProductEnv
 from deepcsrl.games.game import CONTROLLER, ENVIRONMENT
-from deepcsrl.learn.actor import InlineActor, ProcessActor
+from deepcsrl.learn.actor import InlineActor, ProcessActor, use_process_actor
 from deepcsrl.learn.networks import QNetwork
 from deepcsrl.learn.relabel import Relabeler
 from deepcsrl.learn.replay import Batch, ReplayBuffer, StateActionReplay, concatenate
@@ -170,10 +170,12 @@ class DeepConfig(DiscountCurriculum):
     gradient steps learn from the rollouts before it; the rollout acts with the weights the
     previous iteration left): one iteration of lag, as in actor-learner architectures, so that
     acting and learning can run at once (``actor_process``). False: play, store, then learn."""
-    actor_process: bool = False
+    actor_process: bool | None = None
     """With ``act_ahead``: play the rollouts in a child process (CPU only) while this one takes
     the gradient steps — two cores' work, the same rollouts and weights as ``act_ahead`` alone,
-    bit for bit (:mod:`deepcsrl.learn.actor`)."""
+    bit for bit (:mod:`deepcsrl.learn.actor`). null (default): a child process exactly when
+    ``act_ahead`` is on, the env is on the CPU and this process may run on at least two cores
+    (:func:`~deepcsrl.learn.actor.use_process_actor`); the run computes the same either way."""
     reward_scale: float | None = None
     """Global factor on rewards (null: 1 / the largest reward, i.e. 1/(1-γ_B))."""
     average_horizon: int = 0
@@ -499,7 +501,9 @@ def train_deep(
             if learner.table is not None:
                 learner.table.add(**new)
 
-    actor = ProcessActor(env, network) if config.actor_process else InlineActor(env)
+    actor = (ProcessActor(env, network)
+             if use_process_actor(config.actor_process, config.act_ahead, env.device)
+             else InlineActor(env))
     try:
         while learner.env_steps < config.total_steps:
             fraction = learner.env_steps / (config.exploration_fraction * config.total_steps)
