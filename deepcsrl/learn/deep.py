@@ -55,6 +55,7 @@ from deepcsrl.learn.relabel import Relabeler
 from deepcsrl.learn.replay import Batch, ReplayBuffer, StateActionReplay, concatenate
 from deepcsrl.learn.rollout import (
     DiscountCurriculum,
+    Rollout,
     follow_curriculum,
     greedy_actions,
     greedy_strategy,
@@ -67,8 +68,9 @@ from deepcsrl.options import check_ranges
 
 LOSSES = ("huber", "mse")
 REPEAT_RETURNS = {"both": (CONTROLLER, ENVIRONMENT), "controller": (CONTROLLER,),
-                  "environment": (ENVIRONMENT,), "none": ()}
-"""``repeat_returns`` → the players whose n-step transitions run on through their own repeats."""
+                  "environment": (ENVIRONMENT,), "none": (), "bounds": ()}
+"""``repeat_returns`` → the players whose n-step targets run on through their own repeats
+(``bounds``: nobody's; the returns through both players' repeats become bounds instead)."""
 
 
 @dataclass
@@ -164,7 +166,13 @@ class DeepConfig(DiscountCurriculum):
     a return is that of repeating the action, not of the greedy play after it: for the
     controller a lower estimate of Q*, for the environment an upper one, and both also reach the
     greedy action's value when the repeated action was the greedy one at the run's first step
-    (see :func:`n_step_transitions`)."""
+    (see :func:`n_step_transitions`). ``bounds``: targets stop at repeats like ``none``, and
+    each return that runs on through a repeat (as ``both`` computes it) is stored as well, as a
+    one-sided bound (optimality tightening, He et al., ICLR 2017): repeating an action is one
+    way to play it, so its return is a lower estimate of the controller's Q and an upper one of
+    the environment's, and such a row moves Q only where Q lies on the wrong side of it. A wait
+    whose value is its repeated return still learns it; a move that repeating would spoil is
+    no longer dragged down by those returns."""
     act_ahead: bool = False
     """Start each rollout before the iteration's gradient steps and store it after them (the
     gradient steps learn from the rollouts before it; the rollout acts with the weights the
@@ -440,6 +448,51 @@ def minimax_targets(batch: Batch, online: nn.Module, target: nn.Module, double_q
     return y
 
 
+def rollout_transitions(played: Rollout, owner: torch.Tensor,
+                        config: DeepConfig) -> dict[str, torch.Tensor]:
+    """A rollout's n-step transitions as replay rows: ``state``, ``action``, ``reward`` (the
+    return, unscaled), ``discount`` (the product of discounts), ``next_state`` (bootstrapped
+    from), ``loop`` and ``bound``, each ``[M]``; ``played`` has fields ``[T, N]``, ``owner [P]``
+    is every product state's. One row per step (``M = T · N``), and with
+    ``repeat_returns=bounds`` one more, flagged ``bound``, for every step whose return through
+    both players' repeats differs from its target's (see :func:`bounded_targets`)."""
+    state = played.state
+    repeating = config.exploration_repeat_mu > 0
+
+    def transitions(players) -> dict[str, torch.Tensor]:
+        """One row per step, running on through ``players``' own repeats."""
+        repeats = ({"repeated": played.repeated, "owner": owner[state],
+                    "repeat_players": players} if repeating else {})
+        returns, products, ends, loops = n_step_transitions(
+            played.reward, played.discount, state, played.next_state, played.greedy,
+            played.ended, config.consistent, **repeats, loop_steps=config.loop_steps)
+        return {"state": state.view(-1), "action": played.action.view(-1),
+                "reward": returns.view(-1), "discount": products.view(-1),
+                "next_state": ends.view(-1), "loop": loops.view(-1),
+                "bound": torch.zeros(state.numel(), dtype=torch.bool, device=state.device)}
+
+    rows = transitions(REPEAT_RETURNS[config.repeat_returns])
+    if config.repeat_returns == "bounds" and repeating:
+        through = transitions((CONTROLLER, ENVIRONMENT))
+        longer = ((through["next_state"] != rows["next_state"])
+                  | (through["discount"] != rows["discount"])
+                  | (through["reward"] != rows["reward"]))  # ran on through a repeat
+        through["bound"] = torch.ones_like(longer)
+        rows = {name: torch.cat([rows[name], through[name][longer]]) for name in rows}
+    return rows
+
+
+def bounded_targets(q: torch.Tensor, y: torch.Tensor, bound: torch.Tensor,
+                    owner: torch.Tensor) -> torch.Tensor:
+    """Targets where rows flagged ``bound`` are one-sided: ``y`` is a lower bound on the
+    controller's Q and an upper bound on the environment's, so such a row's target is ``y`` only
+    where ``q`` is on the wrong side of it and ``q`` itself (no loss) elsewhere. All ``[B]``;
+    ``owner`` is that of each row's state."""
+    q = q.detach()
+    one_sided = torch.where(owner == CONTROLLER, torch.maximum(q, y), torch.minimum(q, y))
+    return torch.where(bound, one_sided, y)
+
+
 def train_deep(
     env: BatchedProductEnv,
     config: DeepConfig,
@@ -467,20 +520,13 @@ def train_deep(
                else nn.MSELoss())
     loss = torch.tensor(float("nan"))
     balanced = round(config.balanced_replay * config.batch_size)  # of each minibatch
+    bounds = config.repeat_returns == "bounds"
 
     def remember(played) -> None:
         """Store a rollout's n-step transitions (and relabeled siblings) in the replay."""
         state, action, successor = played.state, played.action, played.next_state  # [T, N]
         with phase("n_step"):
-            repeats = ({"repeated": played.repeated, "owner": env.owner[state],
-                        "repeat_players": REPEAT_RETURNS[config.repeat_returns]}
-                       if config.exploration_repeat_mu > 0 else {})
-            returns, products, ends, loops = n_step_transitions(
-                played.reward, played.discount, state, successor, played.greedy,
-                played.ended, config.consistent, **repeats, loop_steps=config.loop_steps)
-        new = {"state": state.view(-1), "action": action.view(-1), "reward": returns.view(-1),
-               "discount": products.view(-1), "next_state": ends.view(-1),
-               "loop": loops.view(-1)}
+            new = rollout_transitions(played, env.owner, config)
         if relabeler is not None:  # one-step siblings of every game step (column 0 is original)
             with phase("relabel"):
                 relabeled = relabeler.expand(state.view(-1), action.view(-1), successor.view(-1))
@@ -489,7 +535,8 @@ def train_deep(
                 r, d = env.reward_discount(s, a)
                 sibling = {"state": s, "action": a, "reward": r, "discount": d,
                            "next_state": relabeled.next_state[:, 1:][keep],
-                           "loop": torch.zeros_like(s, dtype=torch.bool)}
+                           "loop": torch.zeros_like(s, dtype=torch.bool),
+                           "bound": torch.zeros_like(s, dtype=torch.bool)}
                 new = {name: torch.cat([new[name], sibling[name]]) for name in new}
         with phase("store"):
             new["reward"] = new["reward"] * scale
@@ -541,6 +588,8 @@ def train_deep(
                                             else None)
                     with phase("update"):
                         q = network(batch.state).gather(1, batch.action[:, None])[:, 0]
+                        if bounds:
+                            y = bounded_targets(q, y, batch.bound, env.owner[batch.state])
                         loss = loss_fn(q, y)
                         learner.optimizer.zero_grad(set_to_none=True)
                         loss.backward()

@@ -25,6 +25,7 @@ class Batch:
     next_owner: torch.Tensor  # int64: 0 controller (max), 1 environment (min)
     next_mask: torch.Tensor  # bool [B, A*]: actions available in next_state
     loop: torch.Tensor  # bool: next_state is state again; bootstrap Q(state, action) (consistent)
+    bound: torch.Tensor  # bool: a one-sided bound, not a target (repeat_returns=bounds)
 
 
 class ReplayBuffer:
@@ -36,9 +37,9 @@ class ReplayBuffer:
 
     LAYOUT = {"state": ("ints", 0), "action": ("ints", 1), "next_state": ("ints", 2),
               "next_owner": ("ints", 3), "reward": ("reals", 0), "discount": ("reals", 1),
-              "loop": ("flags", 0), "next_mask": ("flags", slice(1, None))}
+              "loop": ("flags", 0), "bound": ("flags", 1), "next_mask": ("flags", slice(2, None))}
     """Field → (table, column): ``ints`` int64 ``[capacity, 4]``, ``reals`` float32
-    ``[capacity, 2]``, ``flags`` bool ``[capacity, 1 + A*]``."""
+    ``[capacity, 2]``, ``flags`` bool ``[capacity, 2 + A*]``."""
     FIELDS = tuple(LAYOUT)  # every field of a :class:`Batch`
 
     def __init__(self, capacity: int, num_actions: int, device: torch.device) -> None:
@@ -48,7 +49,7 @@ class ReplayBuffer:
         self.tables = {
             "ints": torch.zeros(capacity, 4, dtype=torch.int64, device=device),
             "reals": torch.zeros(capacity, 2, dtype=torch.float32, device=device),
-            "flags": torch.zeros(capacity, 1 + num_actions, dtype=torch.bool, device=device),
+            "flags": torch.zeros(capacity, 2 + num_actions, dtype=torch.bool, device=device),
         }
         self.storage = {name: self.tables[table][:, column]
                         for name, (table, column) in self.LAYOUT.items()}
