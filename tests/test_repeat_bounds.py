@@ -1,13 +1,14 @@
-"""``repeat_returns=bounds``: returns through εz-greedy's repeats become one-sided bounds (a lower
-bound on the controller's Q, an upper one on the environment's) beside the targets, which stop at
-repeats."""
+"""``repeat_returns=bounds``: each replay row keeps the return that stops at εz-greedy's repeats
+and the one through them, and its target is the larger of the two at controller states (a
+repeated action's return bounds the controller's Q from below), the smaller at the
+environment's."""
 
 import pytest
 import torch
 from test_deep_minimax_q import certified_after_learning_the_tiny_game
 
 from deepcsrl.games import CONTROLLER, ENVIRONMENT
-from deepcsrl.learn.deep import DeepConfig, bounded_targets, rollout_transitions
+from deepcsrl.learn.deep import DeepConfig, rollout_transitions, tightened_targets
 from deepcsrl.learn.rollout import Rollout
 
 
@@ -35,44 +36,35 @@ def rows_for(repeat_returns: str) -> dict[str, torch.Tensor]:
     return rollout_transitions(played, owner, config)
 
 
-def test_targets_stop_at_repeats_and_returns_through_them_are_added_as_bounds():
+FIELDS = ("reward", "discount", "next_state", "loop")
+
+
+def test_rows_keep_the_return_that_stops_at_repeats_and_the_one_through_them():
     bounded, none, both = rows_for("bounds"), rows_for("none"), rows_for("both")
-    steps = 6
-    for name in none:  # the first T·N rows are the targets of repeat_returns=none
-        assert torch.equal(bounded[name][:steps], none[name]), name
-    assert not bounded["bound"][:steps].any()
     # the controller's exploring step 0 runs on through its repeat at 2 (to the environment's
-    # exploring move at 3), the environment's step 3 through its repeat at 5; the other steps'
-    # returns are the same either way and get no second row
+    # exploring move at 3) and the environment's step 3 through its repeat at 5
     assert none["next_state"].tolist() == [2, 2, 3, 5, 5, 6]
     assert both["next_state"].tolist() == [3, 2, 3, 6, 5, 6]
-    through = [0, 3]
-    assert bounded["bound"][steps:].all() and len(bounded["state"]) == steps + len(through)
-    for name in set(none) - {"bound"}:
-        assert torch.equal(bounded[name][steps:], both[name][through]), name
-    assert bounded["reward"][steps:].tolist() == pytest.approx([1 + 0.5 * (2 + 0.5 * 4),
-                                                                8 + 0.5 * (16 + 0.5 * 32)])
+    for name in FIELDS:
+        assert torch.equal(bounded[name], none[name]), name
+        assert torch.equal(bounded[f"bound_{name}"], both[name]), name
+    assert bounded["bound_reward"][[0, 3]].tolist() == pytest.approx(
+        [1 + 0.5 * (2 + 0.5 * 4), 8 + 0.5 * (16 + 0.5 * 32)])
 
 
-def test_without_bounds_a_rollout_gives_one_row_per_step_and_no_bound():
+def test_without_bounds_a_row_s_bound_is_its_own_transition():
     for mode in ("both", "controller", "environment", "none"):
         rows = rows_for(mode)
-        assert len(rows["state"]) == 6 and not rows["bound"].any()
+        assert len(rows["state"]) == 6
+        for name in FIELDS:
+            assert torch.equal(rows[f"bound_{name}"], rows[name]), (mode, name)
 
 
-def test_a_bound_moves_q_only_from_the_wrong_side():
-    q = torch.tensor([0.5, 0.5, 0.5, 0.5, 0.5, 0.5], requires_grad=True)
-    y = torch.tensor([0.7, 0.3, 0.7, 0.3, 0.7, 0.3])
-    bound = torch.tensor([True, True, True, True, False, False])
-    owner = torch.tensor([CONTROLLER, CONTROLLER, ENVIRONMENT, ENVIRONMENT, CONTROLLER,
-                          ENVIRONMENT])
-    targets = bounded_targets(q, y, bound, owner)
-    # controller: a lower bound of 0.7 pulls Q up, 0.3 holds already; environment: an upper
-    # bound of 0.3 pulls Q down, 0.7 holds; plain rows keep their targets
-    assert targets.tolist() == pytest.approx([0.7, 0.5, 0.5, 0.3, 0.7, 0.3])
-    assert not targets.requires_grad
-    ((q - targets) ** 2).sum().backward()
-    assert (q.grad[[1, 2]] == 0).all() and (q.grad[[0, 3, 4, 5]] != 0).all()
+def test_the_bound_raises_the_controller_s_target_and_lowers_the_environment_s():
+    y = torch.tensor([0.5, 0.5, 0.5, 0.5])
+    bound = torch.tensor([0.7, 0.3, 0.7, 0.3])
+    owner = torch.tensor([CONTROLLER, CONTROLLER, ENVIRONMENT, ENVIRONMENT])
+    assert tightened_targets(y, bound, owner).tolist() == pytest.approx([0.7, 0.5, 0.5, 0.3])
 
 
 @pytest.mark.slow  # ~10 s; CI runs it (.ci/run)

@@ -12,7 +12,8 @@ def transitions(first, n, num_actions=3):
                 discount=torch.full((n,), 0.9), next_state=ids + 1, next_owner=ids % 2,
                 next_mask=torch.ones(n, num_actions, dtype=torch.bool),
                 loop=torch.arange(first, first + n) % 3 == 0,
-                bound=torch.arange(first, first + n) % 5 == 0)
+                bound_reward=ids.float() / 20, bound_discount=torch.full((n,), 0.8),
+                bound_next_state=ids + 2, bound_loop=torch.arange(first, first + n) % 5 == 0)
 
 
 def test_keeps_the_newest_transitions_in_a_ring():
@@ -33,8 +34,10 @@ def test_samples_keep_each_transitions_fields_together():
     assert batch.state.shape == (256,) and batch.next_mask.shape == (256, 3)
     assert torch.equal(batch.next_state, batch.state + 1)
     assert torch.allclose(batch.reward, batch.state.float() / 10)
-    assert torch.equal(batch.loop, batch.state % 3 == 0) and torch.equal(batch.bound,
-                                                                          batch.state % 5 == 0)
+    assert torch.equal(batch.loop, batch.state % 3 == 0)
+    assert torch.equal(batch.bound_loop, batch.state % 5 == 0)
+    assert torch.equal(batch.bound_next_state, batch.state + 2)
+    assert torch.allclose(batch.bound_reward, batch.state.float() / 20)
     assert int(batch.state.max()) < 50
 
 

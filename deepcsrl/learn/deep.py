@@ -70,7 +70,7 @@ LOSSES = ("huber", "mse")
 REPEAT_RETURNS = {"both": (CONTROLLER, ENVIRONMENT), "controller": (CONTROLLER,),
                   "environment": (ENVIRONMENT,), "none": (), "bounds": ()}
 """``repeat_returns`` → the players whose n-step targets run on through their own repeats
-(``bounds``: nobody's; the returns through both players' repeats become bounds instead)."""
+(``bounds``: nobody's; the returns through both players' repeats bound them instead)."""
 
 
 @dataclass
@@ -166,13 +166,13 @@ class DeepConfig(DiscountCurriculum):
     a return is that of repeating the action, not of the greedy play after it: for the
     controller a lower estimate of Q*, for the environment an upper one, and both also reach the
     greedy action's value when the repeated action was the greedy one at the run's first step
-    (see :func:`n_step_transitions`). ``bounds``: targets stop at repeats like ``none``, and
-    each return that runs on through a repeat (as ``both`` computes it) is stored as well, as a
-    one-sided bound (optimality tightening, He et al., ICLR 2017): repeating an action is one
-    way to play it, so its return is a lower estimate of the controller's Q and an upper one of
-    the environment's, and such a row moves Q only where Q lies on the wrong side of it. A wait
-    whose value is its repeated return still learns it; a move that repeating would spoil is
-    no longer dragged down by those returns."""
+    (see :func:`n_step_transitions`). ``bounds``: each row keeps both returns — the one that
+    stops at repeats (as ``none``) and the one through both players' repeats (as ``both``) — and
+    its target is the larger of their targets at controller states, the smaller at the
+    environment's (optimality tightening, He et al., ICLR 2017: repeating an action is one way
+    to play it, so its return bounds the controller's Q from below and the environment's from
+    above). A wait still learns its repeated return; a move whose repeat runs into trouble is no
+    longer dragged below its value by it."""
     act_ahead: bool = False
     """Start each rollout before the iteration's gradient steps and store it after them (the
     gradient steps learn from the rollouts before it; the rollout acts with the weights the
@@ -450,47 +450,38 @@ def minimax_targets(batch: Batch, online: nn.Module, target: nn.Module, double_q
 
 def rollout_transitions(played: Rollout, owner: torch.Tensor,
                         config: DeepConfig) -> dict[str, torch.Tensor]:
-    """A rollout's n-step transitions as replay rows: ``state``, ``action``, ``reward`` (the
-    return, unscaled), ``discount`` (the product of discounts), ``next_state`` (bootstrapped
-    from), ``loop`` and ``bound``, each ``[M]``; ``played`` has fields ``[T, N]``, ``owner [P]``
-    is every product state's. One row per step (``M = T · N``), and with
-    ``repeat_returns=bounds`` one more, flagged ``bound``, for every step whose return through
-    both players' repeats differs from its target's (see :func:`bounded_targets`)."""
+    """A rollout's n-step transitions as replay rows, one per step: ``state``, ``action``,
+    ``reward`` (the return, unscaled), ``discount`` (the product of discounts), ``next_state``
+    (bootstrapped from) and ``loop``, each ``[T · N]``; ``played`` has fields ``[T, N]``,
+    ``owner [P]`` is every product state's. The same four with a ``bound_`` prefix hold, with
+    ``repeat_returns=bounds``, the transition through both players' repeats (see
+    :func:`tightened_targets`), otherwise a copy of the row's own."""
     state = played.state
     repeating = config.exploration_repeat_mu > 0
 
     def transitions(players) -> dict[str, torch.Tensor]:
-        """One row per step, running on through ``players``' own repeats."""
+        """The returns running on through ``players``' own repeats."""
         repeats = ({"repeated": played.repeated, "owner": owner[state],
                     "repeat_players": players} if repeating else {})
         returns, products, ends, loops = n_step_transitions(
             played.reward, played.discount, state, played.next_state, played.greedy,
             played.ended, config.consistent, **repeats, loop_steps=config.loop_steps)
-        return {"state": state.view(-1), "action": played.action.view(-1),
-                "reward": returns.view(-1), "discount": products.view(-1),
-                "next_state": ends.view(-1), "loop": loops.view(-1),
-                "bound": torch.zeros(state.numel(), dtype=torch.bool, device=state.device)}
+        return {"reward": returns.view(-1), "discount": products.view(-1),
+                "next_state": ends.view(-1), "loop": loops.view(-1)}
 
     rows = transitions(REPEAT_RETURNS[config.repeat_returns])
-    if config.repeat_returns == "bounds" and repeating:
-        through = transitions((CONTROLLER, ENVIRONMENT))
-        longer = ((through["next_state"] != rows["next_state"])
-                  | (through["discount"] != rows["discount"])
-                  | (through["reward"] != rows["reward"]))  # ran on through a repeat
-        through["bound"] = torch.ones_like(longer)
-        rows = {name: torch.cat([rows[name], through[name][longer]]) for name in rows}
-    return rows
+    through = (transitions((CONTROLLER, ENVIRONMENT))
+               if config.repeat_returns == "bounds" and repeating else rows)
+    return {"state": state.view(-1), "action": played.action.view(-1), **rows,
+            **{f"bound_{name}": value for name, value in through.items()}}
 
 
-def bounded_targets(q: torch.Tensor, y: torch.Tensor, bound: torch.Tensor,
-                    owner: torch.Tensor) -> torch.Tensor:
-    """Targets where rows flagged ``bound`` are one-sided: ``y`` is a lower bound on the
-    controller's Q and an upper bound on the environment's, so such a row's target is ``y`` only
-    where ``q`` is on the wrong side of it and ``q`` itself (no loss) elsewhere. All ``[B]``;
-    ``owner`` is that of each row's state."""
-    q = q.detach()
-    one_sided = torch.where(owner == CONTROLLER, torch.maximum(q, y), torch.minimum(q, y))
-    return torch.where(bound, one_sided, y)
+def tightened_targets(y: torch.Tensor, bound: torch.Tensor, owner: torch.Tensor) -> torch.Tensor:
+    """The larger of each row's target ``y`` and its bound's at controller states, the smaller at
+    the environment's: a return through repeats is one way to play the action, so it bounds the
+    controller's Q from below and the environment's from above. All ``[B]``; ``owner`` is that of
+    each row's state."""
+    return torch.where(owner == CONTROLLER, torch.maximum(y, bound), torch.minimum(y, bound))
 
 
 def train_deep(
@@ -535,13 +526,16 @@ def train_deep(
                 r, d = env.reward_discount(s, a)
                 sibling = {"state": s, "action": a, "reward": r, "discount": d,
                            "next_state": relabeled.next_state[:, 1:][keep],
-                           "loop": torch.zeros_like(s, dtype=torch.bool),
-                           "bound": torch.zeros_like(s, dtype=torch.bool)}
+                           "loop": torch.zeros_like(s, dtype=torch.bool)}
+                sibling.update({f"bound_{name}": sibling[name]  # one step: no repeats
+                                for name in ("reward", "discount", "next_state", "loop")})
                 new = {name: torch.cat([new[name], sibling[name]]) for name in new}
         with phase("store"):
-            new["reward"] = new["reward"] * scale
-            # a dead successor is worth exactly 0: no bootstrap from the network's guess
-            new["discount"] = torch.where(env.dead[new["next_state"]], 0.0, new["discount"])
+            for prefix in ("", "bound_"):
+                new[f"{prefix}reward"] = new[f"{prefix}reward"] * scale
+                # a dead successor is worth exactly 0: no bootstrap from the network's guess
+                new[f"{prefix}discount"] = torch.where(env.dead[new[f"{prefix}next_state"]], 0.0,
+                                                       new[f"{prefix}discount"])
             new["next_owner"] = env.owner[new["next_state"]]
             new["next_mask"] = env.action_mask[new["next_state"]]
             buffer.add(**new)
@@ -582,14 +576,17 @@ def train_deep(
                             batch = concatenate(batch, learner.table.sample(balanced,
                                                                             learner.generator))
                     with phase("targets"):
-                        y = minimax_targets(batch, network, target, config.double_q,
-                                            action_gap, env.action_mask, env.owner,
-                                            value_bound=learner.value_bound if config.clamp_targets
-                                            else None)
+                        target_options = dict(
+                            online=network, target=target, double_q=config.double_q,
+                            action_gap=action_gap, mask=env.action_mask, owner=env.owner,
+                            value_bound=learner.value_bound if config.clamp_targets else None)
+                        y = minimax_targets(batch, **target_options)
+                        if bounds:  # the returns through repeats bound the targets
+                            y = tightened_targets(
+                                y, minimax_targets(batch.bounds(env.owner, env.action_mask),
+                                                   **target_options), env.owner[batch.state])
                     with phase("update"):
                         q = network(batch.state).gather(1, batch.action[:, None])[:, 0]
-                        if bounds:
-                            y = bounded_targets(q, y, batch.bound, env.owner[batch.state])
                         loss = loss_fn(q, y)
                         learner.optimizer.zero_grad(set_to_none=True)
                         loss.backward()

@@ -25,21 +25,37 @@ class Batch:
     next_owner: torch.Tensor  # int64: 0 controller (max), 1 environment (min)
     next_mask: torch.Tensor  # bool [B, A*]: actions available in next_state
     loop: torch.Tensor  # bool: next_state is state again; bootstrap Q(state, action) (consistent)
-    bound: torch.Tensor  # bool: a one-sided bound, not a target (repeat_returns=bounds)
+    # the transition that bounds the target (repeat_returns=bounds; else a copy of the above)
+    bound_reward: torch.Tensor
+    bound_discount: torch.Tensor
+    bound_next_state: torch.Tensor
+    bound_loop: torch.Tensor
+
+    def bounds(self, owner: torch.Tensor, mask: torch.Tensor) -> Batch:
+        """The bounding transitions as a batch of their own (``owner [P]`` and ``mask [P, A*]``
+        of every product state give their next states' owners and masks)."""
+        return Batch(state=self.state, action=self.action, reward=self.bound_reward,
+                     discount=self.bound_discount, next_state=self.bound_next_state,
+                     next_owner=owner[self.bound_next_state],
+                     next_mask=mask[self.bound_next_state], loop=self.bound_loop,
+                     bound_reward=self.bound_reward, bound_discount=self.bound_discount,
+                     bound_next_state=self.bound_next_state, bound_loop=self.bound_loop)
 
 
 class ReplayBuffer:
     """Holds the latest ``capacity`` transitions on ``device``; sampling is uniform.
 
     The fields are packed by type into three tables (:attr:`LAYOUT`), so that a minibatch is
-    three row gathers, not eight: in a large buffer a gather of random rows is mostly cache
+    three row gathers, not twelve: in a large buffer a gather of random rows is mostly cache
     misses. :attr:`storage` names each field's column(s), ``[capacity, ...]`` views."""
 
     LAYOUT = {"state": ("ints", 0), "action": ("ints", 1), "next_state": ("ints", 2),
-              "next_owner": ("ints", 3), "reward": ("reals", 0), "discount": ("reals", 1),
-              "loop": ("flags", 0), "bound": ("flags", 1), "next_mask": ("flags", slice(2, None))}
-    """Field → (table, column): ``ints`` int64 ``[capacity, 4]``, ``reals`` float32
-    ``[capacity, 2]``, ``flags`` bool ``[capacity, 2 + A*]``."""
+              "next_owner": ("ints", 3), "bound_next_state": ("ints", 4),
+              "reward": ("reals", 0), "discount": ("reals", 1), "bound_reward": ("reals", 2),
+              "bound_discount": ("reals", 3), "loop": ("flags", 0), "bound_loop": ("flags", 1),
+              "next_mask": ("flags", slice(2, None))}
+    """Field → (table, column): ``ints`` int64 ``[capacity, 5]``, ``reals`` float32
+    ``[capacity, 4]``, ``flags`` bool ``[capacity, 2 + A*]``."""
     FIELDS = tuple(LAYOUT)  # every field of a :class:`Batch`
 
     def __init__(self, capacity: int, num_actions: int, device: torch.device) -> None:
@@ -47,8 +63,8 @@ class ReplayBuffer:
             raise ValueError(f"replay capacity must be >= 1, got {capacity}")
         self.capacity, self.device = capacity, device
         self.tables = {
-            "ints": torch.zeros(capacity, 4, dtype=torch.int64, device=device),
-            "reals": torch.zeros(capacity, 2, dtype=torch.float32, device=device),
+            "ints": torch.zeros(capacity, 5, dtype=torch.int64, device=device),
+            "reals": torch.zeros(capacity, 4, dtype=torch.float32, device=device),
             "flags": torch.zeros(capacity, 2 + num_actions, dtype=torch.bool, device=device),
         }
         self.storage = {name: self.tables[table][:, column]
