@@ -124,19 +124,12 @@ def test_n_step_transitions_match_the_step_by_step_definition(consistent, repeat
     assert torch.equal(got[2], want[2]) and torch.equal(got[3], want[3])
 
 
-def without_bounds(**fields) -> Batch:
-    """A batch whose bounding transitions are its own (every repeat_returns but ``bounds``)."""
-    return Batch(**fields, **{f"bound_{name}": fields[name]
-                              for name in ("reward", "discount", "next_state", "loop")})
-
-
 def test_a_loop_bootstraps_from_the_action_it_took():
     table = torch.tensor([[5.0, 9.0], [0.0, 0.0]])
-    batch = without_bounds(state=torch.tensor([0, 0]), action=torch.tensor([0, 0]),
-                           reward=torch.tensor([1.0, 1.0]), discount=torch.tensor([0.5, 0.5]),
-                           next_state=torch.tensor([0, 0]), next_owner=torch.tensor([0, 0]),
-                           next_mask=torch.ones(2, 2, dtype=torch.bool),
-                           loop=torch.tensor([True, False]))
+    batch = Batch(state=torch.tensor([0, 0]), action=torch.tensor([0, 0]),
+                  reward=torch.tensor([1.0, 1.0]), discount=torch.tensor([0.5, 0.5]),
+                  next_state=torch.tensor([0, 0]), next_owner=torch.tensor([0, 0]),
+                  next_mask=torch.ones(2, 2, dtype=torch.bool), loop=torch.tensor([True, False]))
     y = minimax_targets(batch, Fixed(table), Fixed(table), double_q=True)
     assert y.tolist() == [1 + 0.5 * 5.0, 1 + 0.5 * 9.0]  # Q(s, a) vs V(s)
 
@@ -155,7 +148,7 @@ class Fixed(nn.Module):
 def test_targets_max_at_controller_min_at_environment_with_double_q():
     online = Fixed([[0.0, 0.0, 0.0], [1.0, 3.0, 2.0], [1.0, 3.0, 2.0]])
     target = Fixed([[0.0, 0.0, 0.0], [10.0, 20.0, 30.0], [10.0, 20.0, 30.0]])
-    batch = without_bounds(loop=torch.zeros(3, dtype=torch.bool),
+    batch = Batch(loop=torch.zeros(3, dtype=torch.bool),
                   state=torch.tensor([0, 0, 0]), action=torch.tensor([0, 0, 0]),
                   reward=torch.tensor([1.0, 1.0, 1.0]), discount=torch.tensor([0.5, 0.5, 0.25]),
                   next_state=torch.tensor([1, 2, 1]),
@@ -271,7 +264,7 @@ def test_learns_a_tiny_game_to_its_exact_optimum(n_step, relabel, action_gap):
 
 def test_advantage_learning_target_subtracts_the_gap_to_the_best_action():
     table = Fixed([[1.0, 3.0, 2.0], [1.0, 3.0, 2.0]])  # state 0 controller, state 1 environment
-    batch = without_bounds(loop=torch.zeros(2, dtype=torch.bool),
+    batch = Batch(loop=torch.zeros(2, dtype=torch.bool),
                   state=torch.tensor([0, 1]), action=torch.tensor([2, 2]),
                   reward=torch.tensor([0.0, 0.0]), discount=torch.tensor([0.0, 0.0]),
                   next_state=torch.tensor([0, 0]), next_owner=torch.tensor([0, 0]),

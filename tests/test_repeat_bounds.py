@@ -52,12 +52,10 @@ def test_rows_keep_the_return_that_stops_at_repeats_and_the_one_through_them():
         [1 + 0.5 * (2 + 0.5 * 4), 8 + 0.5 * (16 + 0.5 * 32)])
 
 
-def test_without_bounds_a_row_s_bound_is_its_own_transition():
+def test_without_bounds_a_rollout_gives_rows_without_bounding_transitions():
     for mode in ("both", "controller", "environment", "none"):
         rows = rows_for(mode)
-        assert len(rows["state"]) == 6
-        for name in FIELDS:
-            assert torch.equal(rows[f"bound_{name}"], rows[name]), (mode, name)
+        assert len(rows["state"]) == 6 and not any(name.startswith("bound_") for name in rows)
 
 
 def test_the_bound_raises_the_controller_s_target_and_lowers_the_environment_s():

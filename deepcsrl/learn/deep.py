@@ -260,9 +260,11 @@ class DeepLearner:
         self.averaged = (copying.deepcopy(self.network).requires_grad_(False)
                          if config.average_horizon > 0 else None)
         self.optimizer = adam(self.network.parameters(), config.learning_rate, config.fused_adam)
-        self.buffer = ReplayBuffer(config.buffer_size, env.num_actions, env.device)
+        bounds = config.repeat_returns == "bounds"  # rows keep their bounding transitions
+        self.buffer = ReplayBuffer(config.buffer_size, env.num_actions, env.device, bounds)
         self.table = (StateActionReplay(env.num_states, env.num_actions, config.balanced_slots,
-                                        env.device) if config.balanced_replay > 0 else None)
+                                        env.device, bounds)
+                      if config.balanced_replay > 0 else None)
         self.generator = torch.Generator(device=env.device)  # minibatch sampling
         self.generator.manual_seed(seed + 1)
         states = torch.arange(env.num_states, device=env.device)  # game action 0: the state's
@@ -453,9 +455,9 @@ def rollout_transitions(played: Rollout, owner: torch.Tensor,
     """A rollout's n-step transitions as replay rows, one per step: ``state``, ``action``,
     ``reward`` (the return, unscaled), ``discount`` (the product of discounts), ``next_state``
     (bootstrapped from) and ``loop``, each ``[T · N]``; ``played`` has fields ``[T, N]``,
-    ``owner [P]`` is every product state's. The same four with a ``bound_`` prefix hold, with
-    ``repeat_returns=bounds``, the transition through both players' repeats (see
-    :func:`tightened_targets`), otherwise a copy of the row's own."""
+    ``owner [P]`` is every product state's. With ``repeat_returns=bounds`` the same four with a
+    ``bound_`` prefix hold the transition through both players' repeats (see
+    :func:`tightened_targets`)."""
     state = played.state
     repeating = config.exploration_repeat_mu > 0
 
@@ -469,11 +471,16 @@ def rollout_transitions(played: Rollout, owner: torch.Tensor,
         return {"reward": returns.view(-1), "discount": products.view(-1),
                 "next_state": ends.view(-1), "loop": loops.view(-1)}
 
-    rows = transitions(REPEAT_RETURNS[config.repeat_returns])
-    through = (transitions((CONTROLLER, ENVIRONMENT))
-               if config.repeat_returns == "bounds" and repeating else rows)
-    return {"state": state.view(-1), "action": played.action.view(-1), **rows,
-            **{f"bound_{name}": value for name, value in through.items()}}
+    rows = {"state": state.view(-1), "action": played.action.view(-1),
+            **transitions(REPEAT_RETURNS[config.repeat_returns])}
+    if config.repeat_returns == "bounds":  # without repeats the bound is the row's own
+        through = transitions((CONTROLLER, ENVIRONMENT)) if repeating else rows
+        rows.update({f"bound_{name}": through[name] for name in BOUND_FIELDS})
+    return rows
+
+
+BOUND_FIELDS = ("reward", "discount", "next_state", "loop")
+"""The fields of a row's bounding transition (``bound_`` + each; ``repeat_returns=bounds``)."""
 
 
 def tightened_targets(y: torch.Tensor, bound: torch.Tensor, owner: torch.Tensor) -> torch.Tensor:
@@ -527,11 +534,11 @@ def train_deep(
                 sibling = {"state": s, "action": a, "reward": r, "discount": d,
                            "next_state": relabeled.next_state[:, 1:][keep],
                            "loop": torch.zeros_like(s, dtype=torch.bool)}
-                sibling.update({f"bound_{name}": sibling[name]  # one step: no repeats
-                                for name in ("reward", "discount", "next_state", "loop")})
+                if bounds:  # one step, no repeats: the bound is the sibling's own
+                    sibling.update({f"bound_{name}": sibling[name] for name in BOUND_FIELDS})
                 new = {name: torch.cat([new[name], sibling[name]]) for name in new}
         with phase("store"):
-            for prefix in ("", "bound_"):
+            for prefix in ("", "bound_") if bounds else ("",):
                 new[f"{prefix}reward"] = new[f"{prefix}reward"] * scale
                 # a dead successor is worth exactly 0: no bootstrap from the network's guess
                 new[f"{prefix}discount"] = torch.where(env.dead[new[f"{prefix}next_state"]], 0.0,

@@ -25,11 +25,11 @@ class Batch:
     next_owner: torch.Tensor  # int64: 0 controller (max), 1 environment (min)
     next_mask: torch.Tensor  # bool [B, A*]: actions available in next_state
     loop: torch.Tensor  # bool: next_state is state again; bootstrap Q(state, action) (consistent)
-    # the transition that bounds the target (repeat_returns=bounds; else a copy of the above)
-    bound_reward: torch.Tensor
-    bound_discount: torch.Tensor
-    bound_next_state: torch.Tensor
-    bound_loop: torch.Tensor
+    # the transition that bounds the target (only in a buffer made with bounds=True)
+    bound_reward: torch.Tensor | None = None
+    bound_discount: torch.Tensor | None = None
+    bound_next_state: torch.Tensor | None = None
+    bound_loop: torch.Tensor | None = None
 
     def bounds(self, owner: torch.Tensor, mask: torch.Tensor) -> Batch:
         """The bounding transitions as a batch of their own (``owner [P]`` and ``mask [P, A*]``
@@ -46,29 +46,37 @@ class ReplayBuffer:
     """Holds the latest ``capacity`` transitions on ``device``; sampling is uniform.
 
     The fields are packed by type into three tables (:attr:`LAYOUT`), so that a minibatch is
-    three row gathers, not twelve: in a large buffer a gather of random rows is mostly cache
+    three row gathers, not eight: in a large buffer a gather of random rows is mostly cache
     misses. :attr:`storage` names each field's column(s), ``[capacity, ...]`` views."""
 
     LAYOUT = {"state": ("ints", 0), "action": ("ints", 1), "next_state": ("ints", 2),
-              "next_owner": ("ints", 3), "bound_next_state": ("ints", 4),
-              "reward": ("reals", 0), "discount": ("reals", 1), "bound_reward": ("reals", 2),
-              "bound_discount": ("reals", 3), "loop": ("flags", 0), "bound_loop": ("flags", 1),
-              "next_mask": ("flags", slice(2, None))}
-    """Field → (table, column): ``ints`` int64 ``[capacity, 5]``, ``reals`` float32
-    ``[capacity, 4]``, ``flags`` bool ``[capacity, 2 + A*]``."""
-    FIELDS = tuple(LAYOUT)  # every field of a :class:`Batch`
+              "next_owner": ("ints", 3), "reward": ("reals", 0), "discount": ("reals", 1),
+              "loop": ("flags", 0), "next_mask": ("flags", slice(1, None))}
+    """Field → (table, column): ``ints`` int64 ``[capacity, 4]``, ``reals`` float32
+    ``[capacity, 2]``, ``flags`` bool ``[capacity, 1 + A*]``."""
+    BOUND_LAYOUT = {"bound_next_state": ("ints", 4), "bound_reward": ("reals", 2),
+                    "bound_discount": ("reals", 3), "bound_loop": ("bounds", 0)}
+    """The bounding transitions' fields, added with ``bounds=True`` (``repeat_returns=bounds``):
+    one more int and two more reals per row, and a table of their own for the flag."""
+    FIELDS = tuple(LAYOUT)  # the fields of every :class:`Batch`
 
-    def __init__(self, capacity: int, num_actions: int, device: torch.device) -> None:
+    def __init__(self, capacity: int, num_actions: int, device: torch.device,
+                 bounds: bool = False) -> None:
         if capacity < 1:
             raise ValueError(f"replay capacity must be >= 1, got {capacity}")
         self.capacity, self.device = capacity, device
+        self.layout = {**self.LAYOUT, **(self.BOUND_LAYOUT if bounds else {})}
+        self.fields = tuple(self.layout)
         self.tables = {
-            "ints": torch.zeros(capacity, 5, dtype=torch.int64, device=device),
-            "reals": torch.zeros(capacity, 4, dtype=torch.float32, device=device),
-            "flags": torch.zeros(capacity, 2 + num_actions, dtype=torch.bool, device=device),
+            "ints": torch.zeros(capacity, 5 if bounds else 4, dtype=torch.int64, device=device),
+            "reals": torch.zeros(capacity, 4 if bounds else 2, dtype=torch.float32,
+                                 device=device),
+            "flags": torch.zeros(capacity, 1 + num_actions, dtype=torch.bool, device=device),
         }
+        if bounds:
+            self.tables["bounds"] = torch.zeros(capacity, 1, dtype=torch.bool, device=device)
         self.storage = {name: self.tables[table][:, column]
-                        for name, (table, column) in self.LAYOUT.items()}
+                        for name, (table, column) in self.layout.items()}
         self.position = 0  # where the next transition goes
         self.size = 0
 
@@ -85,14 +93,14 @@ class ReplayBuffer:
 
     def put(self, where: torch.Tensor, fields: dict[str, torch.Tensor]) -> None:
         """Write transitions ``fields`` (each ``[n, ...]``) into rows ``where [n]``."""
-        for name in self.FIELDS:
+        for name in self.fields:
             self.storage[name][where] = fields[name].to(self.storage[name].dtype)
 
     def rows(self, where: torch.Tensor) -> Batch:
         """The transitions in rows ``where [B]``."""
         picked = {table: values.index_select(0, where) for table, values in self.tables.items()}
         return Batch(**{name: picked[table][:, column]
-                        for name, (table, column) in self.LAYOUT.items()})
+                        for name, (table, column) in self.layout.items()})
 
     def sample(self, batch_size: int, generator: torch.Generator) -> Batch:
         if self.size == 0:
@@ -105,6 +113,10 @@ class ReplayBuffer:
                 "position": self.position, "size": self.size}
 
     def load_state_dict(self, saved: dict) -> None:
+        if set(saved["storage"]) != set(self.storage):
+            raise ValueError(f"the saved replay rows have the fields {sorted(saved['storage'])}, "
+                             f"this buffer {sorted(self.storage)} (saved with another "
+                             "agent.repeat_returns?)")
         self.size, self.position = int(saved["size"]), int(saved["position"])
         for name, value in saved["storage"].items():
             self.storage[name][: self.size] = value.to(self.device)
@@ -122,12 +134,13 @@ class StateActionReplay:
     """
 
     def __init__(self, num_states: int, num_actions: int, slots: int,
-                 device: torch.device) -> None:
+                 device: torch.device, bounds: bool = False) -> None:
         if slots < 1:
             raise ValueError(f"need slots >= 1, got {slots}")
         self.num_actions, self.slots, self.device = num_actions, slots, device
         keys = num_states * num_actions
-        self.buffer = ReplayBuffer(keys * slots, num_actions, device)  # row = key · slots + slot
+        self.buffer = ReplayBuffer(keys * slots, num_actions, device,  # row = key · slots + slot
+                                   bounds)
         self.storage = self.buffer.storage
         self.writes = torch.zeros(keys, dtype=torch.int64, device=device)  # per key, ever
         self.visited = torch.zeros(keys, dtype=torch.int64, device=device)  # keys seen, in order
@@ -176,5 +189,5 @@ class StateActionReplay:
 
 def concatenate(*batches: Batch) -> Batch:
     """One batch of the transitions of ``batches``, in order."""
-    return Batch(**{name: torch.cat([getattr(b, name) for b in batches])
-                    for name in ReplayBuffer.FIELDS})
+    names = [name for name in vars(batches[0]) if getattr(batches[0], name) is not None]
+    return Batch(**{name: torch.cat([getattr(b, name) for b in batches]) for name in names})
