@@ -37,9 +37,7 @@ class Batch:
         return Batch(state=self.state, action=self.action, reward=self.bound_reward,
                      discount=self.bound_discount, next_state=self.bound_next_state,
                      next_owner=owner[self.bound_next_state],
-                     next_mask=mask[self.bound_next_state], loop=self.bound_loop,
-                     bound_reward=self.bound_reward, bound_discount=self.bound_discount,
-                     bound_next_state=self.bound_next_state, bound_loop=self.bound_loop)
+                     next_mask=mask[self.bound_next_state], loop=self.bound_loop)
 
 
 class ReplayBuffer:
@@ -67,14 +65,14 @@ class ReplayBuffer:
         self.capacity, self.device = capacity, device
         self.layout = {**self.LAYOUT, **(self.BOUND_LAYOUT if bounds else {})}
         self.fields = tuple(self.layout)
-        self.tables = {
-            "ints": torch.zeros(capacity, 5 if bounds else 4, dtype=torch.int64, device=device),
-            "reals": torch.zeros(capacity, 4 if bounds else 2, dtype=torch.float32,
-                                 device=device),
-            "flags": torch.zeros(capacity, 1 + num_actions, dtype=torch.bool, device=device),
-        }
-        if bounds:
-            self.tables["bounds"] = torch.zeros(capacity, 1, dtype=torch.bool, device=device)
+        widths: dict[str, int] = {}  # each table's columns, from the layout
+        for table, column in self.layout.values():
+            end = column.start + num_actions if isinstance(column, slice) else column + 1
+            widths[table] = max(widths.get(table, 0), end)
+        types = {"ints": torch.int64, "reals": torch.float32, "flags": torch.bool,
+                 "bounds": torch.bool}
+        self.tables = {table: torch.zeros(capacity, width, dtype=types[table], device=device)
+                       for table, width in widths.items()}
         self.storage = {name: self.tables[table][:, column]
                         for name, (table, column) in self.layout.items()}
         self.position = 0  # where the next transition goes
