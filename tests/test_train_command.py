@@ -94,7 +94,7 @@ def test_deep_is_the_default_agent_and_writes_its_files(tmp_path):
     assert (tmp_path / "best_checkpoint.pt").exists() and (tmp_path / "strategy.png").exists()
 
 
-@pytest.mark.slow  # 30 s: three deep runs; CI runs it (.ci/run)
+@pytest.mark.slow  # 30 s: four deep runs; CI runs it (.ci/run)
 def test_deep_resume_gives_the_same_network_as_an_uninterrupted_run(tmp_path):
     whole, parts = tmp_path / "whole", tmp_path / "parts"
     grid = "agent.encoding=grid"  # the factored encoding, exercised end to end here
@@ -108,6 +108,10 @@ def test_deep_resume_gives_the_same_network_as_an_uninterrupted_run(tmp_path):
     assert a["env_steps"] == b["env_steps"] and a["gradient_steps"] == b["gradient_steps"]
     for name, tensor in a["network"].items():
         assert torch.equal(tensor, b["network"][name]), name
+    # a replay mode whose columns the saved buffer lacks: refused by name, no traceback
+    refused = train(parts, *TINY_DEEP, grid, "train.resume=true", "agent.repeat_returns=bounds")
+    assert refused.returncode == 2 and "Traceback" not in refused.stderr, refused.stderr
+    assert "checkpoint.pt" in refused.stderr and "repeat_returns" in refused.stderr
 
 
 @pytest.mark.slow  # ~12 s; CI runs it (.ci/run)

@@ -154,7 +154,10 @@ def build_run(cfg: DictConfig, out_dir: Path) -> Run:
     learner = new_learner(cfg, config, env, setup)
     env.reset()
     if saved is not None:  # continue bit for bit: learner, plays and their generator
-        learner.load_state_dict(saved["learner"])
+        try:
+            learner.load_state_dict(saved["learner"])
+        except ValueError as error:  # e.g. replay columns or a table the saved run did not keep
+            raise ConfigError(f"{out_dir / 'checkpoint.pt'}: {error}") from None
         env.state = saved["env_state"].to(device)
         env.elapsed = saved["env_elapsed"].to(device)
         env.generator.set_state(saved["generator"])
