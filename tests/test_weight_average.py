@@ -1,5 +1,6 @@
-"""Deep minimax-Q's averaged network (``average_horizon``): an exponential moving average of the
-online weights, which the run's values and strategy read, kept in checkpoints."""
+"""Averaged learners (``average_horizon``): deep minimax-Q's exponential moving average of the
+online weights and tabular minimax-Q's of the Q-table, which the run's values and strategy read,
+kept in checkpoints."""
 
 import copy
 
@@ -8,8 +9,10 @@ import torch
 from test_tabular_minimax_q import gamble
 
 from deepcsrl.envs import BatchedProductEnv
+from deepcsrl.exact import solve_discounted
 from deepcsrl.learn.deep import DeepConfig, DeepLearner, train_deep
 from deepcsrl.learn.networks import one_hot_game_features, product_features
+from deepcsrl.learn.tabular import TabularConfig, TabularLearner, train_tabular
 from deepcsrl.logic import translate
 from deepcsrl.product import Discounts, build_product
 
@@ -84,3 +87,55 @@ def test_a_checkpoint_without_an_average_is_refused_by_an_averaging_learner():
     _, _, averaging = learner_after(1, average_horizon=1000)
     with pytest.raises(ValueError, match="no averaged network"):
         averaging.load_state_dict(plain.state_dict())
+
+
+def tabular_run(iterations: int, average_horizon: int, alpha: float = 0.5, seed: int = 0):
+    """The gamble's product (8 table entries: averaged every iteration of 64 env steps) and a
+    tabular config with a constant step size ``alpha`` (a schedule that never ends at 0)."""
+    product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
+    env = BatchedProductEnv(product, 64, max_steps=20, seed=seed)
+    config = TabularConfig(total_steps=64 * iterations, num_envs=64, alpha_start=alpha,
+                           alpha_end=alpha, epsilon_start=0.5, epsilon_end=0.5,
+                           average_horizon=average_horizon)
+    return product, env, config
+
+
+def test_the_tabular_average_follows_the_table_with_its_horizon():
+    # horizon = 2 iterations: one iteration moves the average half way to the table
+    _, env, config = tabular_run(1, average_horizon=2 * 64, alpha=1.0)
+    learner = TabularLearner.fresh(env, config)
+    env.reset()
+    initial = learner.averaged.clone()
+    train_tabular(env, config, learner)
+    assert not torch.equal(learner.q, initial)  # it did learn
+    torch.testing.assert_close(learner.averaged, 0.5 * (initial + learner.q))
+    states = torch.arange(env.num_states)
+    torch.testing.assert_close(learner.q_values(states), learner.averaged)
+
+
+def test_the_tabular_average_settles_where_the_table_keeps_moving():
+    # α stays 0.5: the table's entry with a random successor (s0, safe: 0.6 / 0.4) jumps with
+    # every sample, the average over 500 iterations sits on the exact value
+    product, env, config = tabular_run(6000, average_horizon=500 * 64)
+    learner = train_tabular(env, config)
+    exact = solve_discounted(product).q_values[product.start, 0]
+    table_errors = []
+    for _ in range(20):
+        config.total_steps += 64 * 10
+        train_tabular(env, config, learner)
+        table_errors.append(abs(learner.q[product.start, 0].item() - exact))
+        assert abs(learner.averaged[product.start, 0].item() - exact) < 0.05
+    assert max(table_errors) > 0.1  # seeds 0-2: table 0.15-0.22, average 0.005-0.03 off
+
+
+def test_a_tabular_checkpoint_carries_the_average_and_a_plain_one_is_refused():
+    _, env, config = tabular_run(50, average_horizon=64 * 10)
+    learner = train_tabular(env, config)
+    saved = copy.deepcopy(learner.state_dict())
+    resumed = TabularLearner.fresh(env, config)
+    resumed.load_state_dict(saved)
+    assert torch.equal(resumed.averaged, learner.averaged)
+    _, env, plain = tabular_run(1, average_horizon=0)
+    assert "averaged" not in train_tabular(env, plain).state_dict()
+    with pytest.raises(ValueError, match="no averaged Q-table"):
+        TabularLearner.fresh(env, config).load_state_dict(train_tabular(env, plain).state_dict())

@@ -85,13 +85,20 @@ class TabularConfig(DiscountCurriculum):
     relabel: bool = False
     """Counterfactual relabeling: every sampled game step also updates the same step from every
     other DRA state and copy (see :mod:`deepcsrl.learn.relabel`). One-step targets only."""
+    average_horizon: int = 0
+    """Env steps spanned by an exponential moving average of the Q-table (Polyak–Ruppert
+    iterate averaging, as deep's ``average_horizon`` averages weights): the run's values and
+    strategy are read from it, the plays act and bootstrap on the table itself. With it the
+    final strategy need not wait for α to reach 0: the average's noise shrinks with the
+    horizon, not with the step size. 0: no average."""
 
     RANGES: ClassVar[dict] = {
         "total_steps": (1, None, "[]"), "num_envs": (1, None, "[]"),
         "episode_length": (1, None, "[]"), "epsilon_start": (0, 1, "[]"),
         "epsilon_end": (0, 1, "[]"), "alpha_start": (0, 1, "[]"), "alpha_end": (0, 1, "[]"),
         "q_init": (None, None, "[]"), "rollout_length": (1, None, "[]"), "lam": (0, 1, "[]"),
-        "action_gap": (0, 1, "[)"), **DiscountCurriculum.CURRICULUM_RANGES,
+        "action_gap": (0, 1, "[)"), "average_horizon": (0, None, "[]"),
+        **DiscountCurriculum.CURRICULUM_RANGES,
     }
     """Allowed values, checked by :func:`deepcsrl.options.build_config` and here."""
 
@@ -111,13 +118,15 @@ class TabularLearner:
     q: torch.Tensor  # [P, A*] float64
     env_steps: int = 0
     config: TabularConfig | None = None  # what learn() runs with
+    averaged: torch.Tensor | None = None  # [P, A*] float64: the reported average of q, if any
 
     @classmethod
     def fresh(cls, env: BatchedProductEnv, config: TabularConfig) -> TabularLearner:
         q = torch.full((env.num_states, env.num_actions), float(config.q_init),
                        dtype=torch.float64, device=env.device)
         q[env.dead] = 0.0  # the known value of dead states (never learned where plays restart)
-        return cls(q, config=config)
+        averaged = q.clone() if config.average_horizon > 0 else None
+        return cls(q, config=config, averaged=averaged)
 
     def learn(self, env: BatchedProductEnv, on_iteration=None, log_every: int = 100,
               stop=None) -> None:
@@ -128,8 +137,8 @@ class TabularLearner:
         train_tabular(env, self.config, self, on_iteration, log_every, stop)
 
     def q_values(self, states: torch.Tensor) -> torch.Tensor:
-        """Q-values ``[len(states), A*]`` (float64)."""
-        return self.q[states]
+        """Q-values ``[len(states), A*]`` (float64) of the reported table: the average, if any."""
+        return (self.q if self.averaged is None else self.averaged)[states]
 
     def strategy(self, env: BatchedProductEnv, tolerance: float = 0.0) -> np.ndarray:
         """The greedy strategy of both players, ``int64 [P]``; with ``tolerance`` > 0 the
@@ -140,11 +149,19 @@ class TabularLearner:
         return greedy_strategy(self.q_values, env)
 
     def state_dict(self) -> dict:
-        return {"q": self.q.cpu(), "env_steps": self.env_steps}
+        saved = {"q": self.q.cpu(), "env_steps": self.env_steps}
+        if self.averaged is not None:
+            saved["averaged"] = self.averaged.cpu()
+        return saved
 
     def load_state_dict(self, saved: dict) -> None:
+        if self.averaged is not None and "averaged" not in saved:
+            raise ValueError("the checkpoint has no averaged Q-table "
+                             "(it was saved with agent.average_horizon=0)")
         self.q.copy_(saved["q"])
         self.env_steps = int(saved["env_steps"])
+        if self.averaged is not None:
+            self.averaged.copy_(saved["averaged"])
 
 
 def train_tabular(
@@ -171,6 +188,11 @@ def train_tabular(
     q = learner.q
     N, T = env.num_envs, config.rollout_length
     relabeler = Relabeler(env) if config.relabel else None
+    if config.average_horizon > 0 and learner.averaged is None:
+        learner.averaged = q.clone()
+    # the average costs O(P·A*) per update, an iteration O(N·T): update it once every so many
+    # iterations that it costs at most what the iterations between do (N = 20: every 1,100)
+    average_every = -(-q.numel() // (N * T))
     while learner.env_steps < config.total_steps:
         fraction = learner.env_steps / config.total_steps
         epsilon = linear_schedule(config.epsilon_start, config.epsilon_end, fraction)
@@ -211,6 +233,8 @@ def train_tabular(
 
         learner.env_steps += N * T
         iteration = learner.env_steps // (N * T)  # counts across resumed runs too
+        if learner.averaged is not None and iteration % average_every == 0:
+            learner.averaged.lerp_(q, min(1.0, average_every * N * T / config.average_horizon))
         if on_iteration is not None and iteration % log_every == 0:
             stats = {"epsilon": epsilon, "alpha": alpha, "horizon_shortening": shortening,
                      "td_loss": float((td_error ** 2).sum() / weight.sum())}
