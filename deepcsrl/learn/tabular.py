@@ -15,7 +15,8 @@ as one play would make with the averaged target), so the effective step size doe
 how many plays collide. ε and α fall linearly from their start to their end value over
 ``total_steps`` environment steps (the paper: 0.5 → 0.05). With ``horizon_shortening`` > 1 the
 first ``horizon_fraction`` of the run learns under shortened horizons that grow back to the
-product's discounts (:func:`~deepcsrl.learn.rollout.learning_discounts`).
+product's discounts (:func:`~deepcsrl.learn.rollout.learning_discounts`). With ``average_horizon``
+the run's values and strategy are read from an exponential moving average of the table.
 
 The learner never reads transition probabilities: only the environment's samples and the known
 automaton-derived reward and discount.
