@@ -234,7 +234,7 @@ def train_tabular(
 
         learner.env_steps += N * T
         iteration = learner.env_steps // (N * T)  # counts across resumed runs too
-        if learner.averaged is not None and iteration % average_every == 0:
+        if config.average_horizon > 0 and iteration % average_every == 0:
             learner.averaged.lerp_(q, min(1.0, average_every * N * T / config.average_horizon))
         if on_iteration is not None and iteration % log_every == 0:
             stats = {"epsilon": epsilon, "alpha": alpha, "horizon_shortening": shortening,
