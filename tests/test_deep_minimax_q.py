@@ -295,6 +295,29 @@ def test_advantage_learning_beta_follows_its_schedule(end):
         DeepConfig(action_gap_end=1.0)
 
 
+@pytest.mark.parametrize("decay", [1.0, 0.4])
+def test_learning_rate_is_held_then_falls_over_the_last_fraction_of_the_run(decay):
+    product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
+    env = BatchedProductEnv(product, 16, max_steps=20, seed=0)
+    config = DeepConfig(total_steps=16 * 4 * 10, num_envs=16, n_step=4, hidden=8,
+                        buffer_size=1000, batch_size=32, learning_starts=0, gradient_steps=1,
+                        learning_rate=1e-3, learning_rate_end=1e-4, learning_rate_decay=decay)
+    learner = DeepLearner(env, config, product_features(env, one_hot_game_features(4)), seed=0)
+    env.reset()
+    seen = []
+    train_deep(env, config, learner, lambda _, stats: seen.append(stats["learning_rate"]),
+               log_every=1)
+    # iteration i is set from the env steps before it (fraction i/10 of the run); the step size
+    # holds until 1 - decay and then falls linearly to the end value at the run's end
+    expected = [1e-3 + (1e-4 - 1e-3) * min(max((i / 10 - (1 - decay)) / decay, 0), 1)
+                for i in range(10)]
+    assert seen == pytest.approx(expected)
+    assert seen[:6] == pytest.approx([1e-3] * 6) if decay == 0.4 else seen[1] < 1e-3
+    assert learner.optimizer.param_groups[0]["lr"] == pytest.approx(expected[-1])
+    with pytest.raises(ValueError, match="learning_rate_decay"):
+        DeepConfig(learning_rate_decay=0.0)
+
+
 def test_loop_steps_keeps_only_short_returns_as_loops():
     # one play, T = 5: 5 -> 6 -> 6 -> 7 -> 5 -> 8; step 1 stalls in 6 (a one-step loop), step 0's
     # run comes back to 5 only after four steps

@@ -121,6 +121,10 @@ class DeepConfig(DiscountCurriculum):
     """Adam's step size falls linearly from ``learning_rate`` to this over ``total_steps``, so the
     greedy strategy settles at the end (a run's final strategy is what gets certified; robust,
     seed 0: grid mean 0.958 with 0, 0.95 with 1e-4)."""
+    learning_rate_decay: float = 1.0
+    """The fraction of ``total_steps``, at the end, over which the step size falls to
+    ``learning_rate_end``; before it, it stays at ``learning_rate`` (the stable-then-decay shape
+    of warmup-stable-decay schedules). 1.0: it falls over the whole run."""
     target_tau: float = 0.05
     """Polyak weight of the online network in each target update; 1.0 = hard copy."""
     target_update_every: int = 1
@@ -217,7 +221,8 @@ class DeepConfig(DiscountCurriculum):
         "balanced_replay": (0, 1, "[]"),
         "learning_starts": (0, None, "[]"), "loop_steps": (0, None, "[]"),
         "learning_rate": (0, None, "()"),
-        "learning_rate_end": (0, None, "[]"), "target_tau": (0, 1, "(]"),
+        "learning_rate_end": (0, None, "[]"), "learning_rate_decay": (0, 1, "(]"),
+        "target_tau": (0, 1, "(]"),
         "action_gap": (0, 1, "[)"), "action_gap_end": (0, 1, "[)"), "huber_delta": (0, None, "()"),
         "max_grad_norm": (0, None, "()"), "epsilon_start": (0, 1, "[]"),
         "epsilon_end": (0, 1, "[]"), "exploration_fraction": (0, 1, "(]"),
@@ -556,8 +561,10 @@ def train_deep(
         while learner.env_steps < config.total_steps:
             fraction = learner.env_steps / (config.exploration_fraction * config.total_steps)
             epsilon = linear_schedule(config.epsilon_start, config.epsilon_end, fraction)
-            learning_rate = linear_schedule(config.learning_rate, config.learning_rate_end,
-                                            learner.env_steps / config.total_steps)
+            decay_start = 1.0 - config.learning_rate_decay  # fraction of the run held constant
+            learning_rate = linear_schedule(
+                config.learning_rate, config.learning_rate_end,
+                (learner.env_steps / config.total_steps - decay_start) / config.learning_rate_decay)
             for group in learner.optimizer.param_groups:
                 group["lr"] = learning_rate
             action_gap = (config.action_gap if config.action_gap_end is None else
