@@ -78,6 +78,16 @@ def fake_run(run_dir, seed, overrides, finals):
     (run_dir / "train_result.json").write_text(json.dumps(result))
 
 
+def test_first_and_held_from_tell_a_flipping_run_from_a_settled_one():
+    from deepcsrl.commands.summarize import optimal_since
+
+    history = [{"env_steps": 10 * (i + 1), "certified_probability": p}
+               for i, p in enumerate([0.0, 0.2, 0.18, 0.199, 0.2])]
+    assert optimal_since(history, 0.2) == (20, 40)  # 0.199 >= 0.99 x 0.2; 0.18 is not
+    assert optimal_since(history[:3], 0.2) == (20, None)  # reached, then lost at the end
+    assert optimal_since(history, None) == (None, None)  # optimum unknown (train.optimum=skip)
+
+
 def test_summarize_groups_runs_by_their_overrides_without_the_seed(tmp_path):
     fake_run(tmp_path / "0", 0, ["+exp=adversary", "agent=tabular"], [0.0, 0.2])
     fake_run(tmp_path / "1", 1, ["+exp=adversary", "agent=tabular"], [0.1, 0.2])
@@ -92,6 +102,13 @@ def test_summarize_groups_runs_by_their_overrides_without_the_seed(tmp_path):
         ("2", "+exp=adversary", "0", "0.0", "0.0")]
     assert [float(r["grid_ratio"]) for r in rows] == [1.0, 1.0, 0.0]
     assert [float(r["wall_s"]) for r in rows] == [12.0, 12.0, 12.0]
+    # first evaluation at >= 0.99x the optimum 0.2, and the one from which all later ones are
+    assert [(r["first"], r["held_from"]) for r in rows] == [("2000", "2000"), ("2000", "2000"),
+                                                           ("", "")]
     table = (out / "summary.md").read_text()
-    assert "| 1 | +exp=adversary agent=tabular | 1 | 0.2 | 0.2 | 0.2 | 1 |" in table
+    assert "| 1 | +exp=adversary agent=tabular | 1 | 0.2 | 0.2 | 0.2 | 2,000 | 2,000 | 1 |" in table
     assert (out / "curves.png").stat().st_size > 10_000
+    # runs named on the command line themselves are named by their own dirs
+    assert summarize([str(tmp_path / "1"), str(tmp_path / "0"), "--out", str(out)]) == 0
+    with (out / "summary.csv").open() as file:
+        assert [r["run"] for r in csv.DictReader(file)] == ["0", "1"]

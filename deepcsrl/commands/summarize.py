@@ -6,7 +6,9 @@ one figure for every run below the given directories, e.g. a sweep's.
 
 Finds every ``train_result.json`` below ``DIR...`` and writes into ``--out`` (default: the first
 DIR) ``summary.md`` and ``summary.csv`` — one row per run: its overrides, seed, final and best
-certified probability at the start, the optimum, grid mean against the optimum's, env steps, wall
+certified probability at the start, the optimum, the env steps of the first evaluation at
+≥ 0.99× the optimum (``first``) and of the one from which every evaluation to the end is
+(``held_from``; — where there is none), grid mean against the optimum's, env steps, wall
 seconds and SPS — and ``curves.png``: certified probability at the start against env steps and
 wall time, runs grouped by their overrides without the seed (mean and spread over seeds), each
 group's certified optimum as a dashed line. A run's overrides come from its ``.hydra/
@@ -23,8 +25,27 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-COLUMNS = ("run", "overrides", "seed", "final", "best", "optimum", "grid_ratio", "env_steps",
-           "wall_s", "sps", "finished")
+COLUMNS = ("run", "overrides", "seed", "final", "best", "optimum", "first", "held_from",
+           "grid_ratio", "env_steps", "wall_s", "sps", "finished")
+
+NEAR_OPTIMUM = 0.99
+"""``first`` and ``held_from`` count an evaluation certified ≥ this × the optimum at the start."""
+
+
+def optimal_since(history: list[dict], optimum: float | None) -> tuple[int | None, int | None]:
+    """Env steps of the first evaluation in ``history`` certified ≥ ``NEAR_OPTIMUM`` × the
+    optimum at the start, and of the first from which every later one is (None: never; both
+    None without a known optimum)."""
+    if not optimum:
+        return None, None
+    near = [e["certified_probability"] >= NEAR_OPTIMUM * optimum for e in history]
+    first = next((e["env_steps"] for e, ok in zip(history, near) if ok), None)
+    held = None
+    for entry, ok in zip(reversed(history), reversed(near)):
+        if not ok:
+            break
+        held = entry["env_steps"]
+    return first, held
 
 
 def find_runs(directories: list[Path]) -> list[tuple[Path, dict]]:
@@ -39,20 +60,28 @@ def run_overrides(run_dir: Path) -> list[str]:
     return [str(o) for o in OmegaConf.load(path)] if path.is_file() else []
 
 
-def row(run_dir: Path, result: dict, root: Path) -> dict:
+def run_name(run_dir: Path, directories: list[Path]) -> str:
+    """``run_dir`` relative to the first of ``directories`` it lies below (its own name where it
+    is one of them), else its full path."""
+    for directory in directories:
+        if run_dir.is_relative_to(directory):
+            return run_dir.name if run_dir == directory else str(run_dir.relative_to(directory))
+    return str(run_dir)
+
+
+def row(run_dir: Path, result: dict, name: str) -> dict:
     overrides = [o for o in run_overrides(run_dir) if not o.lstrip("+~").startswith("seed=")]
     grid = result["grid"]
     ratio = (grid["certified_mean"] / grid["optimum_mean"]
              if grid.get("certified_mean") is not None and grid.get("optimum_mean") else None)
     wall = result["seconds"] + result.get("startup_seconds", 0.0)
-    try:
-        name = str(run_dir.relative_to(root))
-    except ValueError:
-        name = str(run_dir)
-    return {"run": name, "overrides": " ".join(overrides), "seed": result["config"]["seed"],
+    optimum = result["start"].get("optimum_lower")
+    first, held = optimal_since(result.get("history", []), optimum)
+    return {"run": name, "overrides": " ".join(overrides),
+            "seed": result["config"]["seed"],
             "final": result["start"]["certified_probability"],
             "best": result["best"]["certified_probability"],
-            "optimum": result["start"]["optimum_lower"], "grid_ratio": ratio,
+            "optimum": optimum, "first": first, "held_from": held, "grid_ratio": ratio,
             "env_steps": result["env_steps"], "wall_s": round(wall, 1), "sps": result["sps"],
             "finished": result["finished"]}
 
@@ -105,8 +134,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     out = args.out or args.directories[0]
     out.mkdir(parents=True, exist_ok=True)
-    root = args.directories[0].resolve()
-    rows = [row(run_dir, result, root) for run_dir, result in runs]
+    given = [d.resolve() for d in args.directories]
+    rows = [row(run_dir, result, run_name(run_dir, given)) for run_dir, result in runs]
     write_table(rows, out)
     groups: dict[str, list[dict]] = {}
     for r, (_, result) in zip(rows, runs):
