@@ -81,6 +81,7 @@ def test_per_game_agent_settings_apply_to_their_agent_and_game_only():
     adversary, robust = compose(["+exp=adversary"]).agent, compose(["+exp=robust"]).agent
     assert adversary.n_step == 128 and adversary.exploration_repeat_mu == 2.0
     assert robust.n_step == DeepConfig().n_step and robust.exploration_repeat_mu == 0.0
+    assert adversary.learning_rate_decay == 0.25 and robust.learning_rate_decay == 1.0
     assert compose(["+exp=adversary", "agent.n_step=32"]).agent.n_step == 32
     assert compose(["+exp=adversary10", "agent=tabular"]).agent.restart_dead is True
     # N = 10: adversary's deep recipe, with the grid encoding, a shorter schedule, and

@@ -12,6 +12,12 @@
 # optimum on seeds 0, 1 and 2 but the grid mean stayed at 0.53-0.93x of the optimum's, its
 # widened gaps holding wrong actions in the bottom zone; without it seeds 0, 1 and 2 ended at 0.2
 # at the start and 0.987x, 0.977x, 0.959x on the grid (39-40 minutes each).
+# Session 19: the step size held at 1e-3 for the first three quarters and annealed to 0 over the
+# last quarter (it fell linearly over the whole run until then): the FINAL strategy certified 0.2
+# at the start and 0.990x, 0.971x, 0.982x the optimum's grid mean on seeds 0, 1 and 2, each
+# holding 0.2 from 1.2e8 steps on (seed 2 had ended at 0.932x on the grid); seed 3 ended at 0.18
+# and 0.910x (the README's results table).
+learning_rate_decay: 0.25
 total_steps: 240_000_000
 num_envs: 64
 n_step: 128
