@@ -9,7 +9,11 @@
 # certified 0.3465 at the start (0.96x the optimum 0.36) and grid mean 0.170 (0.89x) on seed 0,
 # 0.36 and 0.108 (0.57x: a plateau from 4e7 steps on) on seed 1, ~32 minutes each side by side;
 # on the recipe's 2.4e8 steps seed 0 reached 0.36 / 0.175 (0.92x) at 1.4e8-2.0e8 and fell to
-# 0.34 / 0.134 by the end. The bar (0.99x at the start, 0.9x on the grid) is not met.
+# 0.34 / 0.134 by the end. Session 19: with the recipe's step size held for three quarters of
+# the run (inherited, learning_rate_decay 0.25) seed 0 ended at 0.335 / 0.153 (0.93x / 0.80x;
+# 0.36 / 0.173 at 1.0e8, before the decay) and seed 1 at 0.36 / 0.156 (1.0x / 0.82x): the worse
+# seed's grid mean up from 0.57x, seed 0's down. The bar (0.99x at the start, 0.9x on the grid)
+# is not met.
 defaults:
   - deep_adversary
   - _self_
