@@ -39,6 +39,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from deepcsrl.experiment import configured_discounts_check
 from deepcsrl.io import finite_or_none, save_array, write_atomic, write_json
+from deepcsrl.processes import starting_worker
 from deepcsrl.run.checkpoints import (
     CHECKPOINT_VERSION,
     checkpoint_state,
@@ -74,6 +75,9 @@ def train(cfg: DictConfig, out_dir: str | Path) -> dict:
     """Run the configured experiment's learner; returns what ``train_result.json`` holds. The run
     dir is locked meanwhile: another train command started there is refused
     (:func:`~deepcsrl.run.checkpoints.run_dir_lock`)."""
+    if starting_worker():  # a worker of a run, importing an unguarded launching script
+        raise RuntimeError("train() called while a worker process of a run imports the "
+                           "launching script: call it under `if __name__ == \"__main__\":`")
     with run_dir_lock(Path(out_dir)):
         return _train(cfg, Path(out_dir))
 

@@ -17,11 +17,25 @@ from omegaconf import DictConfig
 
 from deepcsrl.configs import CONFIG_MODULE
 from deepcsrl.experiment import run_or_exit
+from deepcsrl.processes import starting_worker
 from deepcsrl.training import train
 
 
+def main() -> None:
+    """The command. In a worker process that the run spawned (the certification process, the
+    process actor), which imports the launching script first, it does nothing but warn: a
+    script that calls this at import, without an ``if __name__ == "__main__":`` guard, would
+    otherwise start the run again inside its own worker."""
+    if starting_worker():
+        print("deepcsrl-train: not run inside a worker process of the run, which imports the "
+              "launching script first; call main() under `if __name__ == \"__main__\":` there",
+              file=sys.stderr)
+        return
+    _main()
+
+
 @hydra.main(version_base=None, config_path=CONFIG_MODULE, config_name="config")
-def main(cfg: DictConfig) -> None:
+def _main(cfg: DictConfig) -> None:
     out_dir = HydraConfig.get().runtime.output_dir
     result = run_or_exit("train", train, cfg, out_dir)
     summary = {k: result[k] for k in ("agent", "env_steps", "seconds", "sps", "start", "best")}

@@ -18,7 +18,6 @@ from __future__ import annotations
 import copy
 import logging
 import os
-import pickle
 import signal
 
 import torch
@@ -26,6 +25,7 @@ from torch import nn
 
 from deepcsrl.envs.batched import BatchedProductEnv
 from deepcsrl.learn.rollout import Rollout, epsilon_greedy_rollout, tabulated
+from deepcsrl.processes import Parcel
 
 ROLLOUT_FIELDS = tuple(Rollout.__dataclass_fields__)
 log = logging.getLogger(__name__)
@@ -87,11 +87,11 @@ class InlineActor:
         self.played = None
 
 
-def _serve(connection, pickled_env: bytes, network: nn.Module, threads: int) -> None:
+def _serve(connection, parcel: Parcel, network: nn.Module, threads: int) -> None:
     """The child's loop: play when asked, into shared tensors sent back once."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     torch.set_num_threads(threads)
-    env: BatchedProductEnv = pickle.loads(pickled_env)
+    env: BatchedProductEnv = parcel.open()
     shared: dict[str, torch.Tensor] | None = None
     while True:
         message = connection.recv()
@@ -131,9 +131,10 @@ class ProcessActor:
         self.network = copy.deepcopy(network).requires_grad_(False).share_memory()
         context = torch.multiprocessing.get_context("spawn")
         self.connection, child = context.Pipe()
+        self.parcel = Parcel(env)  # the env by value, through a file (deepcsrl.processes)
         self.process = context.Process(target=_serve, daemon=True, name="deepcsrl-actor",
-                                       args=(child, pickle.dumps(env), self.network,
-                                             torch.get_num_threads()))  # the env by value
+                                       args=(child, self.parcel, self.network,
+                                             torch.get_num_threads()))
         self.process.start()
         child.close()
         self.shared: dict[str, torch.Tensor] | None = None
@@ -192,3 +193,4 @@ class ProcessActor:
             if self.process.is_alive():
                 self.process.terminate()
         self.connection.close()
+        self.parcel.remove()

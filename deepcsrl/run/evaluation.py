@@ -26,6 +26,7 @@ from deepcsrl.exact import OptimumBounds, certified_probability
 from deepcsrl.exact import q_values as exact_q_values
 from deepcsrl.exact.diagnose import diagnose_strategy
 from deepcsrl.experiment import Setup, evaluated_states, grid_mean, grid_table
+from deepcsrl.processes import Parcel
 from deepcsrl.product import ProductGame
 
 log = logging.getLogger("deepcsrl.training")
@@ -149,9 +150,9 @@ _WORKER_EVALUATOR: Evaluator | None = None
 """The evaluator of a :class:`BackgroundCertifier`'s worker process."""
 
 
-def _start_worker(evaluator: Evaluator) -> None:
+def _start_worker(parcel: Parcel) -> None:
     global _WORKER_EVALUATOR
-    _WORKER_EVALUATOR = evaluator
+    _WORKER_EVALUATOR = parcel.open()
     # Ctrl-C goes to the whole process group: the train loop stops and asks for what is
     # pending, so the worker must live on to answer
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -178,9 +179,11 @@ class BackgroundCertifier:
 
     def __init__(self, evaluator: Evaluator) -> None:
         self.evaluator = evaluator
+        # the product travels through a file, not spawn's pipe (see deepcsrl.processes)
+        self.parcel = Parcel(evaluator)
         self.pool: ProcessPoolExecutor | None = ProcessPoolExecutor(
             1, mp_context=multiprocessing.get_context("spawn"), initializer=_start_worker,
-            initargs=(evaluator,))
+            initargs=(self.parcel,))
         self.pending: deque = deque()  # (snapshot, future or None, keep)
         self.warned_wait = False
 
@@ -230,12 +233,14 @@ class BackgroundCertifier:
                       "now on")
             self.pool.shutdown(wait=False, cancel_futures=True)
             self.pool = None
+            self.parcel.remove()
             self.pending = deque((snapshot, None, keep) for snapshot, _, keep in self.pending)
 
     def close(self) -> None:
         if self.pool is not None:
             self.pool.shutdown(wait=True, cancel_futures=True)
             self.pool = None
+        self.parcel.remove()
 
 
 @dataclass
