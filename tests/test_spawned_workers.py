@@ -7,6 +7,7 @@ of hanging the suite); the hang they guard against was a parent blocked forever 
 worker's arguments into spawn's pipe after the worker had died (see ``deepcsrl.processes``)."""
 
 import json
+import os
 import pickle
 import subprocess
 import sys
@@ -59,5 +60,6 @@ def test_a_parcel_sends_only_its_path_and_is_opened_once(tmp_path):
     parcel = Parcel(value)
     assert len(pickle.dumps(parcel)) < 1024  # what goes through spawn's pipe
     assert pickle.loads(pickle.dumps(parcel)).open() == value
-    parcel.remove()  # already gone: opening removed it
+    assert not os.path.exists(parcel.path)  # opening removed the file
+    parcel.remove()  # the parent's clean-up after it is harmless
     assert not starting_worker()  # this process is not a worker being started
