@@ -92,7 +92,10 @@ class DeepConfig(DiscountCurriculum):
     n_step: int = 32
     """Steps per play per iteration; a transition runs on through up to ``n_step`` greedy steps."""
     relabel: bool = True
-    """Counterfactual relabeling of every sampled game step (one-step siblings)."""
+    """Counterfactual relabeling of every sampled game step (one-step siblings; with
+    ``consistent``, a controller step that the environment answered greedily is relabeled as
+    the pair of steps, so a stall stays a loop in every DRA state and copy:
+    :func:`answered_siblings`)."""
     hidden: int = 64
     """Width of the MLP (64 × 1 layer learned faster per second than 128 × 2, README)."""
     layers: int = 1
@@ -484,6 +487,45 @@ def rollout_transitions(played: Rollout, owner: torch.Tensor,
     return rows
 
 
+@torch.no_grad()
+def answered_siblings(sibling: dict[str, torch.Tensor], answer: torch.Tensor,
+                      answer_next: torch.Tensor, answered: torch.Tensor, q_values: nn.Module,
+                      env: BatchedProductEnv, loop_steps: int = 0) -> dict[str, torch.Tensor]:
+    """Relabeled one-step siblings made samples of the consistent operator.
+
+    A sibling ``x --a--> y`` of a controller step that the environment answered with ``b`` (to
+    ``z``, :meth:`~deepcsrl.learn.relabel.Relabeler.answers`) becomes the pair ``x --a--> y
+    --b--> z`` where ``b`` is the environment's greedy action at ``y`` under ``q_values`` (the
+    pair then runs on through a greedy step, like an n-step transition), and closes a loop where
+    ``z == x``: it bootstraps from ``Q(x, a)``, as the play's own transitions do, instead of
+    ``γ·V(x)``. Other siblings stay one-step (a loop where ``y == x``).
+
+    Args:
+        sibling: replay fields ``[B]`` (``state``, ``action``, ``reward``, ``discount``,
+            ``next_state``, ``loop``), rewards unscaled.
+        answer, answer_next, answered: the environment's answer ``[B]``, its successor and
+            where there is one.
+        loop_steps: the run's ``loop_steps`` (1: only one-step returns are loops).
+    Returns:
+        The same fields ``[B]``.
+    """
+    state, y = sibling["state"], sibling["next_state"]
+    pair = answered.clone()
+    if pair.any():
+        rows = pair.nonzero()[:, 0]
+        at = y[rows]
+        greedy = greedy_actions(q_values(at), env.action_mask[at], env.owner[at])
+        pair[rows] = greedy == answer[rows]
+    r2, d2 = env.reward_discount(y, answer.clamp(max=env.num_game_actions - 1))
+    two_step_loops = loop_steps == 0 or loop_steps >= 2
+    return {**sibling,
+            "reward": torch.where(pair, sibling["reward"] + sibling["discount"] * r2,
+                                  sibling["reward"]),
+            "discount": torch.where(pair, sibling["discount"] * d2, sibling["discount"]),
+            "next_state": torch.where(pair, answer_next, y),
+            "loop": torch.where(pair, (answer_next == state) & two_step_loops, y == state)}
+
+
 BOUND_FIELDS = ("reward", "discount", "next_state", "loop")
 """The fields of a row's bounding transition (``bound_`` + each; ``repeat_returns=bounds``)."""
 
@@ -539,6 +581,12 @@ def train_deep(
                 sibling = {"state": s, "action": a, "reward": r, "discount": d,
                            "next_state": relabeled.next_state[:, 1:][keep],
                            "loop": torch.zeros_like(s, dtype=torch.bool)}
+                if config.consistent:  # stalls stay stalls in every DRA state and copy
+                    answers = relabeler.answers(relabeled, state, action, successor,
+                                                played.ended)
+                    sibling = answered_siblings(
+                        sibling, answers.action[:, 1:][keep], answers.next_state[:, 1:][keep],
+                        answers.valid[:, 1:][keep], network, env, config.loop_steps)
                 if bounds:  # one step, no repeats: the bound is the sibling's own
                     sibling.update({f"bound_{name}": sibling[name] for name in BOUND_FIELDS})
                 new = {name: torch.cat([new[name], sibling[name]]) for name in new}
