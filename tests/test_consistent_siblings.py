@@ -81,7 +81,7 @@ def test_stall_siblings_close_loops_and_other_pairs_run_on_two_steps(robust):
     b, z, answered = (x[:, 1:][keep] for x in (answers.action, answers.next_state, answers.valid))
     rows = answered_siblings(sibling, b, z, answered, lambda x: exact[x], env)
 
-    greedy = torch.where(torch.as_tensor(robust.action_mask), exact, torch.inf).argmin(1)
+    greedy = torch.where(torch.as_tensor(robust.action_mask.copy()), exact, torch.inf).argmin(1)
     paired = answered & (greedy[y] == b)  # the environment answered with its optimal action
     assert paired.any() and (~paired).any()
     r2, d2 = env.reward_discount(y[paired], b[paired])

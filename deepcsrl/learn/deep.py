@@ -510,12 +510,9 @@ def answered_siblings(sibling: dict[str, torch.Tensor], answer: torch.Tensor,
         The same fields ``[B]``.
     """
     state, y = sibling["state"], sibling["next_state"]
-    pair = answered.clone()
-    if pair.any():
-        rows = pair.nonzero()[:, 0]
-        at = y[rows]
-        greedy = greedy_actions(q_values(at), env.action_mask[at], env.owner[at])
-        pair[rows] = greedy == answer[rows]
+    # every row's greedy answer, answered or not: no host sync to pick the answered ones
+    greedy = greedy_actions(q_values(y), env.action_mask[y], env.owner[y])
+    pair = answered & (greedy == answer)
     r2, d2 = env.reward_discount(y, answer.clamp(max=env.num_game_actions - 1))
     two_step_loops = loop_steps == 0 or loop_steps >= 2
     return {**sibling,
