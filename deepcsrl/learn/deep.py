@@ -78,9 +78,11 @@ class DeepConfig(DiscountCurriculum):
     """Hyper-parameters of deep minimax-Q: the defaults of ``agent=deep`` (registered as its
     structured config, :mod:`deepcsrl.configs.schema`)."""
 
-    total_steps: int = 40_000_000
-    """Environment steps over all plays (relabeled siblings do not count); robust certifies by
-    then, adversary needs more (README)."""
+    total_steps: int = 60_000_000
+    """Environment steps over all plays (relabeled siblings do not count). Robust's: on 6·10⁷
+    steps seeds 0, 1 and 2 ended certified 1.0 at the start and on the grid, holding it over the
+    last four evaluations; on 4·10⁷ (the default until session 21) seed 2 ended at 0.917× on the
+    grid. Adversary needs more (README)."""
     num_envs: int = 256
     """Plays stepped at once."""
     episode_length: int = 1000

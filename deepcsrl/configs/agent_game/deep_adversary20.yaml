@@ -9,3 +9,4 @@ encoding: grid
 # One certification at N = 20 takes 2-4 minutes (500,528 product states, in the background
 # process); at the default 4e6 steps (2-3 minutes of learning here) the learner waited for each.
 eval_every: 1e7
+total_steps: 40_000_000  # the measured run's (the deep default was 4e7 until session 21)
