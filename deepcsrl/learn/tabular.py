@@ -8,7 +8,9 @@ actions), the batched environment samples successors, and the entries taken move
     target = R(s, a) + Γ(s, a) · (max_a' Q(s', a') if s' is the controller's else min_a' Q(s', a'))
 
 with learning rate α (with ``lam > 0``, a λ-return that runs on through greedy actions replaces
-the one-step bootstrap). Reward and discount are the product's (``1-γ_B`` and ``γ_B`` on B, ``γ_C``
+the one-step bootstrap; with ``consistent``, a controller step learns from the pair of it and the
+environment's greedy answer, and a pair that returns to its start bootstraps from the action it
+took there). Reward and discount are the product's (``1-γ_B`` and ``γ_B`` on B, ``γ_C``
 on C, ``γ`` elsewhere; ε-switches 0 and 1). When several plays update the same entry in one
 iteration, the entry moves by α times the *mean* of their TD errors (one averaged update, the same
 as one play would make with the averaged target), so the effective step size does not depend on
@@ -32,6 +34,7 @@ import numpy as np
 import torch
 
 from deepcsrl.envs.batched import BatchedProductEnv
+from deepcsrl.games.game import CONTROLLER
 from deepcsrl.learn.relabel import Relabeler
 from deepcsrl.learn.rollout import (
     DiscountCurriculum,
@@ -86,6 +89,18 @@ class TabularConfig(DiscountCurriculum):
     relabel: bool = False
     """Counterfactual relabeling: every sampled game step also updates the same step from every
     other DRA state and copy (see :mod:`deepcsrl.learn.relabel`). One-step targets only."""
+    consistent: bool = False
+    """Self-loop-consistent targets (Bellemare et al., AAAI 2016; the two-step operator validated
+    model-based in ``tests/test_consistent_operator.py``, which deep minimax-Q follows too): a
+    controller entry ``Q(x, a)`` learns from its step together with the environment's answer in
+    the play's next step, ``r₁ + d₁ · (r₂ + d₂ · W)``, where ``W = Q(x, a)`` if the answer returned
+    the play to ``x`` (a stall the environment can hold: worth what it earns, ~0) and ``V`` of the
+    successor otherwise. Only answers that are the environment's greedy action are samples of it;
+    a controller step answered by exploration, or cut by a restart, teaches nothing (a one-step
+    target there would be the standard operator's, whose stall is worth ``γ²·V``: the near-ties
+    that keep the greedy strategy flipping until α reaches 0). Environment entries keep one-step
+    targets. A controller step whose answer comes in the next iteration waits for it
+    (``TabularLearner.pending``, checkpointed). One-step targets only, no relabeling."""
     average_horizon: int = 0
     """Env steps spanned by an exponential moving average of the Q-table (Polyak–Ruppert
     iterate averaging, as deep's ``average_horizon`` averages weights): the run's values and
@@ -107,6 +122,9 @@ class TabularConfig(DiscountCurriculum):
         check_ranges(self, self.RANGES)
         if self.action_gap > 0 and self.lam > 0:
             raise ValueError("action_gap > 0 needs one-step targets (lam=0)")
+        if self.consistent and (self.lam > 0 or self.relabel):
+            raise ValueError("consistent=true needs one-step targets (lam=0) without relabeling "
+                             "(relabel=false)")
         if self.relabel and self.lam > 0:
             raise ValueError("relabel=true needs one-step targets (lam=0): a relabeled play would "
                              "follow a different automaton path through the rollout")
@@ -120,6 +138,7 @@ class TabularLearner:
     env_steps: int = 0
     config: TabularConfig | None = None  # what learn() runs with
     averaged: torch.Tensor | None = None  # [P, A*] float64: the reported average of q, if any
+    pending: dict[str, torch.Tensor] | None = None  # consistent: the last step, fields [N]
 
     @classmethod
     def fresh(cls, env: BatchedProductEnv, config: TabularConfig) -> TabularLearner:
@@ -153,6 +172,8 @@ class TabularLearner:
         saved = {"q": self.q.cpu(), "env_steps": self.env_steps}
         if self.averaged is not None:
             saved["averaged"] = self.averaged.cpu()
+        if self.pending is not None:
+            saved["pending"] = {name: value.cpu() for name, value in self.pending.items()}
         return saved
 
     def load_state_dict(self, saved: dict) -> None:
@@ -163,6 +184,9 @@ class TabularLearner:
         self.env_steps = int(saved["env_steps"])
         if self.averaged is not None:
             self.averaged.copy_(saved["averaged"])
+        pending = saved.get("pending")
+        self.pending = None if pending is None else {
+            name: value.to(self.q.device) for name, value in pending.items()}
 
 
 def train_tabular(
@@ -208,6 +232,9 @@ def train_tabular(
         if config.lam > 0:
             targets = _lambda_returns(q, env, config.lam, played.reward, played.discount,
                                       successor, played.greedy, played.ended)
+        elif config.consistent:  # the previous rollout's last step first: [T + 1, N]
+            state, action, targets, weight, learner.pending = _consistent_targets(
+                q, env, played, learner.pending)
         else:  # one-step targets, for every DRA state and copy where relabeling
             if relabeler is not None:
                 relabeled = relabeler.expand(state.view(-1), action.view(-1), successor.view(-1))
@@ -251,6 +278,49 @@ def _bootstrap(q: torch.Tensor, env: BatchedProductEnv, successor: torch.Tensor)
     value the automaton tells (their entries are never learned where plays restart there)."""
     values = state_values(q[successor], env.action_mask[successor], env.owner[successor])
     return torch.where(env.dead[successor], 0.0, values)
+
+
+def _consistent_targets(q: torch.Tensor, env: BatchedProductEnv, played, pending):
+    """Targets of the consistent operator (see ``TabularConfig.consistent``) for one rollout.
+
+    The steps are the previous rollout's last one (``pending``, fields ``[N]``; none on a fresh
+    run) followed by ``played``'s ``T``: ``L = T + 1`` (or ``T``) rows of ``N``. Each controller
+    step of rows ``0 … L−2`` is paired with the row after it (so the last row's wait for the next
+    rollout); each environment step of this rollout's ``T`` rows gets a one-step target.
+    Returns ``state``, ``action``, ``targets`` and ``weight`` (1 where the entry teaches, 0
+    elsewhere), each ``[L − 1 + T, N]``, and the new ``pending``.
+    """
+    names = ("state", "action", "reward", "discount", "next_state", "greedy", "ended")
+    steps = {name: getattr(played, name) for name in names}  # [T, N] each
+    if pending is not None:
+        steps = {name: torch.cat([pending[name][None], steps[name]]) for name in names}
+    state, action, reward, discount, successor, greedy, ended = (steps[name] for name in names)
+    T = played.state.shape[0]
+    value = _bootstrap(q, env, successor)  # [L, N]: V of each step's successor
+    controller = env.owner[state] == CONTROLLER  # [L, N]
+
+    # environment steps of this rollout: r + d · V(y)
+    answer_target = reward[-T:] + discount[-T:] * value[-T:]  # [T, N]
+    answer_teaches = ~controller[-T:]
+
+    # controller steps x --a--> y, then the row after: the environment's answer y --b--> z
+    x, a, y = state[:-1], action[:-1], successor[:-1]  # [L-1, N]
+    own = q[x, a]  # Q(x, a): bootstrapped where the play is back at x
+    direct = env.owner[y] == CONTROLLER  # no environment step between
+    answered = ~ended[:-1] & (state[1:] == y) & ~direct & greedy[1:]  # greedily, same play
+    returned = torch.where(successor[1:] == x, own, value[1:])
+    two_step = reward[:-1] + discount[:-1] * (reward[1:] + discount[1:] * returned)
+    one_step = reward[:-1] + discount[:-1] * torch.where(y == x, own, value[:-1])
+    # a dead successor is worth exactly 0 whatever follows: its one-step target is exact
+    dead = env.dead[y]
+    move_target = torch.where(dead, reward[:-1], torch.where(direct, one_step, two_step))
+    move_teaches = controller[:-1] & (direct | dead | answered)
+
+    rows = torch.cat([state[:-1], state[-T:]]), torch.cat([action[:-1], action[-T:]])
+    targets = torch.cat([move_target, answer_target])
+    weight = torch.cat([move_teaches, answer_teaches]).to(torch.float64)
+    new_pending = {name: steps[name][-1].clone() for name in names}
+    return *rows, targets, weight, new_pending
 
 
 def _lambda_returns(q, env, lam, rewards, discounts, successor, greedy_taken, cut):
