@@ -52,9 +52,10 @@ def test_learns_the_consistent_operators_fixed_point_where_a_stall_is_worth_noth
     assert certified_probability(product, learner.strategy(env))[start] == pytest.approx(0.6)
 
 
-def greedy_along_the_run(consistent: bool) -> tuple[list[int], float]:
+def greedy_along_the_run(consistent: bool) -> tuple[list[int], float, np.ndarray]:
     """The greedy action at the start every 10 iterations of the second half of a run whose α
-    stays 0.1 (STALL certifies 0, GO 0.6), and the final strategy's certified probability."""
+    stays 0.1 (STALL certifies 0, GO 0.6), the final strategy's certified probability and the
+    final Q-values at the start ``[A*]``."""
     product = build_product(stall_or_gamble(), translate("GF b"),
                             Discounts(0.99, 0.999, 0.99999))
     env = BatchedProductEnv(product, 64, max_steps=50, seed=1)
@@ -68,7 +69,7 @@ def greedy_along_the_run(consistent: bool) -> tuple[list[int], float]:
 
     learner = train_tabular(env, config, on_iteration=look, log_every=10)
     final = certified_probability(product, learner.strategy(env))[product.start]
-    return played, float(final)
+    return played, float(final), learner.q[product.start].numpy()
 
 
 def test_the_greedy_strategy_holds_the_optimum_while_alpha_stays_up():
@@ -79,12 +80,29 @@ def test_the_greedy_strategy_holds_the_optimum_while_alpha_stays_up():
     standard = q_values(product, solve_discounted(product).values)
     start, stall, go = start_entries(product)
     assert 0 < standard[start, go] - standard[start, stall] < 2e-5
-    played, final = greedy_along_the_run(consistent=True)
+    played, final, q = greedy_along_the_run(consistent=True)
     assert len(played) >= 250
     assert set(played) == {GO}
     assert final == pytest.approx(0.6)
-    played, _ = greedy_along_the_run(consistent=False)
+    played, _, _ = greedy_along_the_run(consistent=False)
     assert STALL in played  # the standard operator's near-tie: a stall played forever, 0
+
+
+def test_an_optimistic_stall_falls_to_what_it_earns_within_a_short_run():
+    # q_init = 1: a loop's TD step would shrink the stall by α·(1 − γ²) ≈ 2·10⁻⁶ per update and
+    # leave it above GO for millions of updates; its equation solved, it is 0 at once
+    product = build_product(stall_or_gamble(), translate("GF b"),
+                            Discounts(0.99, 0.999, 0.99999))
+    env = BatchedProductEnv(product, 64, max_steps=10, seed=1)
+    config = TabularConfig(total_steps=64 * 1000, num_envs=64, alpha_start=0.1, alpha_end=0.1,
+                           epsilon_start=0.3, epsilon_end=0.3, q_init=1.0, consistent=True)
+    learner = train_tabular(env, config)
+    start = product.start
+    assert learner.q[start, STALL].item() < 0.01
+    assert learner.q[start, GO].item() > 0.5
+    assert learner.loop_discount[start, STALL].item() > 0.99  # γ² of the pair, nearly always
+    assert learner.loop_discount[start, GO].item() == 0.0  # never back at the start
+    assert certified_probability(product, learner.strategy(env))[start] == pytest.approx(0.6)
 
 
 def run(product, config, until, learner=None, env_state=None):
