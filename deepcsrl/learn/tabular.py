@@ -99,8 +99,11 @@ class TabularConfig(DiscountCurriculum):
     a controller step answered by exploration, or cut by a restart, teaches nothing (a one-step
     target there would be the standard operator's, whose stall is worth ``γ²·V``: the near-ties
     that keep the greedy strategy flipping until α reaches 0). Environment entries keep one-step
-    targets. A controller step whose answer comes in the next iteration waits for it
-    (``TabularLearner.pending``, checkpointed). One-step targets only, no relabeling."""
+    targets. Each entry's equation ``Q = E[return] + E[loop discount] · Q`` is solved from running
+    means instead of stepped (a loop's TD step shrinks a stall by only ``α · (1 − γ²)``): see
+    ``_update_with_loops``. A controller step whose answer comes in the next iteration waits for
+    it (``TabularLearner.pending``, checkpointed with the means). One-step targets only, no
+    relabeling."""
     average_horizon: int = 0
     """Env steps spanned by an exponential moving average of the Q-table (Polyak–Ruppert
     iterate averaging, as deep's ``average_horizon`` averages weights): the run's values and
@@ -333,8 +336,7 @@ def _consistent_targets(q: torch.Tensor, env: BatchedProductEnv, played, pending
     move_loop = torch.where(back, torch.where(paired, pair_discount, discount[:-1]), 0.0)
     move_teaches = controller[:-1] & (direct | dead | answered)
 
-    rows = torch.cat([state[:-1], state[-T:]]), torch.cat([steps["action"][:-1],
-                                                           steps["action"][-T:]])
+    rows = torch.cat([state[:-1], state[-T:]]), torch.cat([action[:-1], action[-T:]])
     returns = torch.cat([move_return, answer_return])
     loop_discount = torch.cat([move_loop, torch.zeros_like(answer_return)])
     weight = torch.cat([move_teaches, answer_teaches]).to(torch.float64)
