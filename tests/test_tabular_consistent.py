@@ -88,23 +88,6 @@ def test_the_greedy_strategy_holds_the_optimum_while_alpha_stays_up():
     assert STALL in played  # the standard operator's near-tie: a stall played forever, 0
 
 
-def test_an_optimistic_stall_falls_to_what_it_earns_within_a_short_run():
-    # q_init = 1: a loop's TD step would shrink the stall by α·(1 − γ²) ≈ 2·10⁻⁶ per update and
-    # leave it above GO for millions of updates; its equation solved, it is 0 at once
-    product = build_product(stall_or_gamble(), translate("GF b"),
-                            Discounts(0.99, 0.999, 0.99999))
-    env = BatchedProductEnv(product, 64, max_steps=10, seed=1)
-    config = TabularConfig(total_steps=64 * 1000, num_envs=64, alpha_start=0.1, alpha_end=0.1,
-                           epsilon_start=0.3, epsilon_end=0.3, q_init=1.0, consistent=True)
-    learner = train_tabular(env, config)
-    start = product.start
-    assert learner.q[start, STALL].item() < 0.01
-    assert learner.q[start, GO].item() > 0.5
-    assert learner.loop_discount[start, STALL].item() > 0.99  # γ² of the pair, nearly always
-    assert learner.loop_discount[start, GO].item() == 0.0  # never back at the start
-    assert certified_probability(product, learner.strategy(env))[start] == pytest.approx(0.6)
-
-
 def run(product, config, until, learner=None, env_state=None):
     """Learn on ``config``'s schedule until ``until`` env steps; the plays' state at the end."""
     env = BatchedProductEnv(product, config.num_envs, max_steps=30, seed=2)

@@ -99,11 +99,12 @@ class TabularConfig(DiscountCurriculum):
     a controller step answered by exploration, or cut by a restart, teaches nothing (a one-step
     target there would be the standard operator's, whose stall is worth ``γ²·V``: the near-ties
     that keep the greedy strategy flipping until α reaches 0). Environment entries keep one-step
-    targets. Each entry's equation ``Q = E[return] + E[loop discount] · Q`` is solved from running
-    means instead of stepped (a loop's TD step shrinks a stall by only ``α · (1 − γ²)``): see
-    ``_update_with_loops``. A controller step whose answer comes in the next iteration waits for
-    it (``TabularLearner.pending``, checkpointed with the means). One-step targets only, no
-    relabeling."""
+    targets. A loop's value falls by only ``α · (1 − γ²)`` of itself per update, so a stall that
+    was overrated comes down slowly (solving each entry's loop from running means instead was
+    tried and dropped: noisy wherever a loop is left at random; the README). A controller step
+    whose answer comes in the next iteration waits for it (``TabularLearner.pending``,
+    checkpointed). One-step targets only, no relabeling. Off by default: on adversary it
+    certified 0 (the README's results)."""
     average_horizon: int = 0
     """Env steps spanned by an exponential moving average of the Q-table (Polyak–Ruppert
     iterate averaging, as deep's ``average_horizon`` averages weights): the run's values and
@@ -142,7 +143,6 @@ class TabularLearner:
     config: TabularConfig | None = None  # what learn() runs with
     averaged: torch.Tensor | None = None  # [P, A*] float64: the reported average of q, if any
     pending: dict[str, torch.Tensor] | None = None  # consistent: the last step, fields [N]
-    loop_discount: torch.Tensor | None = None  # consistent: [P, A*] float64, mean D·[loop]
 
     @classmethod
     def fresh(cls, env: BatchedProductEnv, config: TabularConfig) -> TabularLearner:
@@ -178,8 +178,6 @@ class TabularLearner:
             saved["averaged"] = self.averaged.cpu()
         if self.pending is not None:
             saved["pending"] = {name: value.cpu() for name, value in self.pending.items()}
-        if self.loop_discount is not None:
-            saved["loop_discount"] = self.loop_discount.cpu()
         return saved
 
     def load_state_dict(self, saved: dict) -> None:
@@ -190,8 +188,6 @@ class TabularLearner:
         self.env_steps = int(saved["env_steps"])
         if self.averaged is not None:
             self.averaged.copy_(saved["averaged"])
-        if "loop_discount" in saved:
-            self.loop_discount = saved["loop_discount"].to(self.q.device)
         pending = saved.get("pending")
         self.pending = None if pending is None else {
             name: value.to(self.q.device) for name, value in pending.items()}
@@ -223,8 +219,6 @@ def train_tabular(
     relabeler = Relabeler(env) if config.relabel else None
     if config.average_horizon > 0 and learner.averaged is None:
         learner.averaged = q.clone()
-    if config.consistent and learner.loop_discount is None:
-        learner.loop_discount = torch.zeros_like(q)
     # the average costs O(P·A*) per update, an iteration O(N·T): update it once every so many
     # iterations that it costs at most what the iterations between do (N = 20: every 1,100)
     average_every = -(-q.numel() // (N * T))
@@ -243,8 +237,8 @@ def train_tabular(
             targets = _lambda_returns(q, env, config.lam, played.reward, played.discount,
                                       successor, played.greedy, played.ended)
         elif config.consistent:  # the previous rollout's last step first: [T + 1, N]
-            state, action, targets, loop_discount, weight, learner.pending = \
-                _consistent_targets(q, env, played, learner.pending)
+            state, action, targets, weight, learner.pending = _consistent_targets(
+                q, env, played, learner.pending)
         else:  # one-step targets, for every DRA state and copy where relabeling
             if relabeler is not None:
                 relabeled = relabeler.expand(state.view(-1), action.view(-1), successor.view(-1))
@@ -261,18 +255,13 @@ def train_tabular(
         # --- update: colliding entries move by α times their mean TD error
         entry = (state * A + action).view(-1)
         weight = weight.view(-1)
+        td_error = (targets.view(-1) - q.view(-1)[entry]) * weight
         # count collisions within the batch (a count vector over all P·A entries would cost
         # O(P) per iteration: 56% of an iteration at N = 20)
         unique, inverse = torch.unique(entry, return_inverse=True)
         count = torch.zeros(len(unique), dtype=torch.float64, device=device).index_add_(
             0, inverse, weight)
-        if config.consistent:  # targets + loop_discount · Q(s, a), each entry's loop solved
-            td_error = _update_with_loops(q, learner.loop_discount, entry, targets.view(-1),
-                                          loop_discount.view(-1), weight, alpha,
-                                          unique, inverse, count)
-        else:
-            td_error = (targets.view(-1) - q.view(-1)[entry]) * weight
-            q.view(-1).index_add_(0, entry, alpha * td_error / count[inverse].clamp(min=1.0))
+        q.view(-1).index_add_(0, entry, alpha * td_error / count[inverse].clamp(min=1.0))
 
         learner.env_steps += N * T
         iteration = learner.env_steps // (N * T)  # counts across resumed runs too
@@ -296,16 +285,14 @@ def _bootstrap(q: torch.Tensor, env: BatchedProductEnv, successor: torch.Tensor)
 
 
 def _consistent_targets(q: torch.Tensor, env: BatchedProductEnv, played, pending):
-    """Samples of the consistent operator (see ``TabularConfig.consistent``) for one rollout:
-    each target is ``returns + loop_discount · Q(s, a)``, where ``loop_discount`` is the
-    discount with which the sample came back to its own state (0 where it did not).
+    """Targets of the consistent operator (see ``TabularConfig.consistent``) for one rollout.
 
     The steps are the previous rollout's last one (``pending``, fields ``[N]``; none on a fresh
     run) followed by ``played``'s ``T``: ``L = T + 1`` (or ``T``) rows of ``N``. Each controller
     step of rows ``0 … L−2`` is paired with the row after it (so the last row's wait for the next
     rollout); each environment step of this rollout's ``T`` rows gets a one-step target.
-    Returns ``state``, ``action``, ``returns``, ``loop_discount`` and ``weight`` (1 where the
-    entry teaches, 0 elsewhere), each ``[L − 1 + T, N]``, and the new ``pending``.
+    Returns ``state``, ``action``, ``targets`` and ``weight`` (1 where the entry teaches, 0
+    elsewhere), each ``[L − 1 + T, N]``, and the new ``pending``.
     """
     names = ("state", "action", "reward", "discount", "next_state", "greedy", "ended")
     steps = {name: getattr(played, name) for name in names}  # [T, N] each
@@ -317,59 +304,27 @@ def _consistent_targets(q: torch.Tensor, env: BatchedProductEnv, played, pending
     controller = env.owner[state] == CONTROLLER  # [L, N]
 
     # environment steps of this rollout: r + d · V(y)
-    answer_return = reward[-T:] + discount[-T:] * value[-T:]  # [T, N]
+    answer_target = reward[-T:] + discount[-T:] * value[-T:]  # [T, N]
     answer_teaches = ~controller[-T:]
 
     # controller steps x --a--> y, then the row after: the environment's answer y --b--> z
-    x, y = state[:-1], successor[:-1]  # [L-1, N]
+    x, a, y = state[:-1], action[:-1], successor[:-1]  # [L-1, N]
+    own = q[x, a]  # Q(x, a): bootstrapped where the play is back at x
     direct = env.owner[y] == CONTROLLER  # no environment step between
     answered = ~ended[:-1] & (state[1:] == y) & ~direct & greedy[1:]  # greedily, same play
+    returned = torch.where(successor[1:] == x, own, value[1:])
+    two_step = reward[:-1] + discount[:-1] * (reward[1:] + discount[1:] * returned)
+    one_step = reward[:-1] + discount[:-1] * torch.where(y == x, own, value[:-1])
     # a dead successor is worth exactly 0 whatever follows: its one-step target is exact
     dead = env.dead[y]
-    paired = ~direct & ~dead
-    back = torch.where(paired, successor[1:] == x, y == x) & ~dead  # the play is at x again
-    pair_reward = reward[:-1] + discount[:-1] * reward[1:]
-    pair_discount = discount[:-1] * discount[1:]
-    onward = torch.where(paired, pair_reward + pair_discount * value[1:],
-                         reward[:-1] + discount[:-1] * value[:-1])  # V of where it went
-    move_return = torch.where(back, torch.where(paired, pair_reward, reward[:-1]), onward)
-    move_loop = torch.where(back, torch.where(paired, pair_discount, discount[:-1]), 0.0)
+    move_target = torch.where(dead, reward[:-1], torch.where(direct, one_step, two_step))
     move_teaches = controller[:-1] & (direct | dead | answered)
 
     rows = torch.cat([state[:-1], state[-T:]]), torch.cat([action[:-1], action[-T:]])
-    returns = torch.cat([move_return, answer_return])
-    loop_discount = torch.cat([move_loop, torch.zeros_like(answer_return)])
+    targets = torch.cat([move_target, answer_target])
     weight = torch.cat([move_teaches, answer_teaches]).to(torch.float64)
     new_pending = {name: steps[name][-1].clone() for name in names}
-    return *rows, returns, loop_discount, weight, new_pending
-
-
-def _update_with_loops(q, loop_discount_mean, entry, returns, loop_discount, weight, alpha,
-                       unique, inverse, count) -> torch.Tensor:
-    """Move each sampled entry towards the fixed point of its own consistent equation
-    ``Q = E[returns] + E[loop_discount] · Q``, solved: ``Q = m / (1 − c)`` with ``m`` and ``c``
-    running means (step α, colliding samples averaged) of ``returns`` and ``loop_discount``.
-
-    Why solved and not a TD step: a loop's TD step ``α · (returns + D·Q − Q)`` shrinks its value
-    by only ``α · (1 − D)`` (``1 − γ²`` ≈ 2·10⁻⁵ at robust's discounts) per update, so a stall
-    keeps ~V for millions of updates. Where an entry never loops (``c`` = 0) this is exactly
-    the TD step. ``m`` is kept implicitly as ``Q · (1 − c)``. Shapes: ``q, loop_discount_mean
-    [P, A*]`` (updated in place); the rest ``[E]`` per sample, ``unique, count [U]``. Returns
-    the weighted TD errors ``[E]``."""
-    flat_q, flat_c = q.view(-1), loop_discount_mean.view(-1)
-    q_now, c_now = flat_q[unique], flat_c[unique]  # [U]
-    share = weight / count[inverse].clamp(min=1.0)  # [E]: each sample's part of its entry's mean
-    m_now = q_now * (1 - c_now)
-    step_m = torch.zeros_like(q_now).index_add_(0, inverse, (returns - m_now[inverse]) * share)
-    step_c = torch.zeros_like(q_now).index_add_(0, inverse,
-                                                (loop_discount - c_now[inverse]) * share)
-    c_new = c_now + alpha * step_c
-    q_new = (m_now + alpha * step_m) / (1 - c_new)
-    taught = count > 0
-    flat_q[unique] = torch.where(taught, q_new, q_now)
-    flat_c[unique] = torch.where(taught, c_new, c_now)
-    q_sampled = q_now[inverse]
-    return (returns + loop_discount * q_sampled - q_sampled) * weight
+    return *rows, targets, weight, new_pending
 
 
 def _lambda_returns(q, env, lam, rewards, discounts, successor, greedy_taken, cut):
