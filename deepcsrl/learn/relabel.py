@@ -70,12 +70,18 @@ class Relabeler:
         self._q, self._copy = q.reshape(-1), i.reshape(-1)  # [M']: every (q, real copy)
         self.width = 1 + Q * k
 
+    def game_step(self, state: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """``bool``, the shape of ``state``: the step is a move of the game in a real copy (not an
+        ε-switch or a dummy's ε'), the only steps that have siblings."""
+        env = self.env
+        return (action < env.num_game_actions) & (env.copy[state] < env.num_pairs)
+
     def expand(self, state: torch.Tensor, action: torch.Tensor,
                next_state: torch.Tensor) -> Relabeled:
         """Shapes: ``[N]`` each → :class:`Relabeled` of shape ``[N, 1 + Q·k]``."""
         env = self.env
         s, s_next = env.game_state[state], env.game_state[next_state]  # [N]
-        game_step = (action < env.num_game_actions) & (env.copy[state] < env.num_pairs)
+        game_step = self.game_step(state, action)
         q, copy = self._q[None, :], self._copy[None, :]  # [1, M']
         source = env.product_index[s[:, None], q, copy]  # [N, M']
         target = env.product_index[s_next[:, None], env.automaton_step[s[:, None], q], copy]
@@ -105,13 +111,12 @@ class Relabeler:
         T, N = state.shape
         M = relabeled.state.shape[1]
         arrived = relabeled.next_state.view(T, N, M)  # the environment's state in each sibling
-        game = action < env.num_game_actions
-        real = env.copy[state] < env.num_pairs
-        controller_step = game & real & (env.owner[state] == CONTROLLER)
+        game_step = self.game_step(state, action)  # [T, N]
+        controller_step = game_step & (env.owner[state] == CONTROLLER)
         # step t + 1 answers step t: the same play, the environment's game step from its successor
         answered = torch.zeros_like(controller_step)
         answered[:-1] = (controller_step[:-1] & ~ended[:-1] & (state[1:] == next_state[:-1])
-                         & game[1:] & (env.owner[state[1:]] == ENVIRONMENT))
+                         & game_step[1:] & (env.owner[state[1:]] == ENVIRONMENT))
         answer = torch.cat([action[1:], action[-1:]])  # [T, N]: the action at t + 1
         after = env.game_state[torch.cat([next_state[1:], next_state[-1:]])]  # s'' [T, N]
         s_env = env.game_state[arrived]  # [T, N, M], the same game state in every column
