@@ -12,6 +12,8 @@ import pickle
 import subprocess
 import sys
 
+import pytest
+
 from deepcsrl.processes import Parcel, starting_worker
 
 TINY = ["+exp=robust", "train.log_every=1", "train.background_certification=true",
@@ -28,6 +30,7 @@ def launch(tmp_path, script: str, overrides: list[str]) -> tuple[subprocess.Comp
     return result, json.loads((run_dir / "train_result.json").read_text())
 
 
+@pytest.mark.slow  # 12-23 s: three interpreters start; CI runs it (.ci/run)
 def test_an_unguarded_launcher_runs_once_with_both_workers(tmp_path):
     unguarded = "from deepcsrl.commands.train import main\nmain()\n"
     result, summary = launch(tmp_path, unguarded, [
