@@ -31,10 +31,6 @@ def stall_or_gamble():
         [[], [], [], ["b"], []])
 
 
-def start_entries(product):
-    return product.start, STALL, GO
-
-
 def test_learns_the_consistent_operators_fixed_point_where_a_stall_is_worth_nothing():
     product = build_product(stall_or_gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
     env = BatchedProductEnv(product, 64, max_steps=20, seed=0)
@@ -44,11 +40,11 @@ def test_learns_the_consistent_operators_fixed_point_where_a_stall_is_worth_noth
     expected = consistent_fixed_point(product)
     learned = np.where(product.action_mask, learner.q.numpy(), np.nan)
     assert np.nanmax(np.abs(learned - expected)) < 0.02
-    start, stall, go = start_entries(product)
+    start = product.start
     standard = q_values(product, solve_discounted(product).values)
-    assert standard[start, stall] > 0.8 * standard[start, go]  # γ² of the value
-    assert expected[start, stall] == pytest.approx(0.0, abs=1e-12)  # the loop earns nothing
-    assert learner.q[start, stall].item() < 0.02
+    assert standard[start, STALL] > 0.8 * standard[start, GO]  # γ² of the value
+    assert expected[start, STALL] == pytest.approx(0.0, abs=1e-12)  # the loop earns nothing
+    assert learner.q[start, STALL].item() < 0.02
     assert certified_probability(product, learner.strategy(env))[start] == pytest.approx(0.6)
 
 
@@ -78,8 +74,8 @@ def test_the_greedy_strategy_holds_the_optimum_while_alpha_stays_up():
     product = build_product(stall_or_gamble(), translate("GF b"),
                             Discounts(0.99, 0.999, 0.99999))
     standard = q_values(product, solve_discounted(product).values)
-    start, stall, go = start_entries(product)
-    assert 0 < standard[start, go] - standard[start, stall] < 2e-5
+    start = product.start
+    assert 0 < standard[start, GO] - standard[start, STALL] < 2e-5
     played, final, q = greedy_along_the_run(consistent=True)
     assert len(played) >= 250
     assert set(played) == {GO}
