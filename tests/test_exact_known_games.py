@@ -142,11 +142,11 @@ def test_policy_iteration_backs_off_when_an_evaluation_fails(monkeypatch, caplog
     import deepcsrl.exact.mdp as mdp_module
     from deepcsrl.errors import SolverError
 
-    # 0 -a-> {1 (target), 3 (sink)}, 0 -b-> 2 -> 1: policy iteration starts with a (one step
-    # closer), then switches to b
-    successors = np.array([[[1, 3], [2, 0]], [[1, 0], [1, 0]], [[1, 0], [1, 0]],
+    # 0 -a-> {1 (target), 3 (sink)}, 0 -b-> 2 -> {1: 0.9, 3: 0.1}: policy iteration starts
+    # with a (one step closer), then switches to b (nothing reaches 1 almost surely)
+    successors = np.array([[[1, 3], [2, 0]], [[1, 0], [1, 0]], [[1, 3], [1, 0]],
                            [[3, 0], [3, 0]]])
-    probabilities = np.array([[[.5, .5], [1, 0]], [[1, 0], [0, 0]], [[1, 0], [0, 0]],
+    probabilities = np.array([[[.5, .5], [1, 0]], [[1, 0], [0, 0]], [[.9, .1], [0, 0]],
                               [[1, 0], [0, 0]]])
     mdp = MDP(successors, probabilities, probabilities.sum(axis=2) > 0)
     target = np.array([False, True, False, False])
@@ -163,7 +163,7 @@ def test_policy_iteration_backs_off_when_an_evaluation_fails(monkeypatch, caplog
     monkeypatch.setattr(mdp_module, "evaluate_reachability", failing_on(2))
     with caplog.at_level("WARNING"):
         values, strategy = max_reachability(mdp, target)
-    assert values.tolist() == [1.0, 1.0, 1.0, 0.0] and strategy[0] == 1 and len(calls) == 3
+    assert np.allclose(values, [0.9, 1.0, 0.9, 0.0]) and strategy[0] == 1 and len(calls) == 3
     assert "back to the last strategy evaluated" in caplog.text
     calls.clear()
     monkeypatch.setattr(mdp_module, "evaluate_reachability", failing_on(1))

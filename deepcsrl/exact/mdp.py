@@ -105,6 +105,19 @@ def can_reach(mdp: MDP, target: np.ndarray, actions: np.ndarray | None = None) -
     return reachable(mdp.num_states, targets, sources, np.flatnonzero(target))
 
 
+def almost_surely_reach(mdp: MDP, target: np.ndarray) -> np.ndarray:
+    """``bool [n]``: states from which some strategy reaches ``target`` with probability 1 (the
+    graph algorithm "Prob1E" of de Alfaro 1997 / Baier & Katoen, Algorithm 45): the largest set
+    ``R`` from whose states ``target`` is reachable using only actions that never leave ``R``."""
+    keep = np.ones(mdp.num_states, dtype=bool)
+    while True:
+        leaves = (~keep[mdp.successors] & (mdp.probabilities > 0)).any(axis=2)  # [n, A]
+        inside = can_reach(mdp, target, mdp.mask & ~leaves) & keep
+        if np.array_equal(inside, keep):
+            return keep
+        keep = inside
+
+
 def reachable_from(mdp: MDP, sources: np.ndarray) -> np.ndarray:
     """``bool [n]``: states reachable from the ``sources`` (``bool [n]``) with the MDP's actions."""
     edge_sources, edge_targets = mdp.edges(mdp.mask)
@@ -208,9 +221,17 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
     under it add up along long paths (N = 20, session 11: 3.6e-4 below at 286,856 states after a
     warm start that backed off), and the warning says so.
 
+    States that reach ``target`` almost surely are found by graph (:func:`almost_surely_reach`)
+    and join it before the iteration, as in Storm and PRISM. Without that, regions worth exactly
+    1 whose plays need a long run of rare moves to arrive were the iteration's trouble: proper
+    strategies there take ~10^10 steps to arrive, so even LU's values carry errors above 10^-10,
+    and on an N = 10 certification the strict iteration cycled (period 15, 1,000 iterations)
+    while the coarse one stopped 0.35 below the maximum (Storm: 1.0).
+
     Returns:
         ``(values [n], strategy [n])``.
     """
+    target = almost_surely_reach(mdp, target)
     zero = ~can_reach(mdp, target)
     distance = _distance_to(mdp, target)
     # strategy: an action with a successor one step closer (any available action elsewhere)
