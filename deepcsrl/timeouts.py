@@ -14,6 +14,10 @@ class ChildFailed(RuntimeError):
     """The child ended without an answer: it raised (the message says what) or it died."""
 
 
+MAX_TIMEOUT_S = 2e6
+"""Limits above this (~23 days, infinity included) are taken as this."""
+
+
 def call_with_timeout(work: Callable[[], T], timeout_s: float) -> tuple[bool, T | None]:
     """``(True, work())``, computed in a forked child process (it sees this process's memory as
     it is now; its answer is pickled back), or ``(False, None)`` when it took longer than
@@ -22,6 +26,8 @@ def call_with_timeout(work: Callable[[], T], timeout_s: float) -> tuple[bool, T 
     Raises:
         ChildFailed: the child raised or died before answering.
     """
+    # poll takes at most 2^31 ms (~24 days): longer limits, infinity included, mean no limit
+    timeout_s = min(timeout_s, MAX_TIMEOUT_S)
     context = multiprocessing.get_context("fork")
     receive, send = context.Pipe(duplex=False)
 
@@ -48,5 +54,7 @@ def call_with_timeout(work: Callable[[], T], timeout_s: float) -> tuple[bool, T 
         if not finished:
             raise ChildFailed(value)
         return True, value
-    finally:
+    finally:  # the child may still block on a pipe nobody reads (poll raised): never wait on it
+        if child.is_alive():
+            child.kill()
         child.join()

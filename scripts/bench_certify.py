@@ -6,6 +6,8 @@ table's cells, as a training run evaluates).
     python scripts/bench_certify.py --sizes 10 20 --strategies 2
     python scripts/bench_certify.py --sizes 20 --strategies 10 --trained 4096000 --certify whole
     python scripts/bench_certify.py --sizes 20 --backend native    # the native solver only
+    python scripts/bench_certify.py --sizes 10 --strategies 8 --backend native --check-storm \
+        --strategy-files tests/data/adversary10_cycling_strategy.npz   # vs Storm, no time limit
 
 For each size, the strategies certified are: the greedy strategies of untrained networks (the
 deep learner the train command builds for that experiment, one per seed: its configured network
@@ -15,7 +17,10 @@ experiment's configuration and schedule, stopped there as a run's evaluation fin
 certified on the whole product and/or restricted to the evaluated states (``--certify``) by the
 exact module's ``--backend``; prints the seconds, the probability at the start, how many
 states the restricted certification solved and the largest difference between the two on the
-evaluated states (it must be round-off). A certification that raises (``SolverError``: a linear
+evaluated states (it must be round-off). ``--strategy-files`` adds saved strategies (``.npy``, or
+``.npz`` with a ``strategy`` array; for one size). ``--check-storm`` also certifies each one with
+Storm's optimistic value iteration without a time limit and prints the largest difference on the
+evaluated states. A certification that raises (``SolverError``: a linear
 solve or iteration that does not converge) is printed as FAILED and counted; the last line says
 for how many strategies every certification returned. Not a test: the figures depend on the machine.
 """
@@ -33,7 +38,7 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from deepcsrl.configs import CONFIG_DIR
-from deepcsrl.errors import DeepCSRLError
+from deepcsrl.errors import DeepCSRLError, SolverError
 from deepcsrl.exact import certified_probability
 from deepcsrl.exact.mdp import BACKENDS
 from deepcsrl.experiment import evaluated_states
@@ -51,9 +56,17 @@ def deep_run(size: int, seed: int):
         return build_run(cfg, Path(run_dir))
 
 
-def strategies(size: int, count: int, trained: list[int]) -> Iterator[tuple[str, np.ndarray]]:
-    """``(name, strategy)``: greedy of untrained networks and random controller strategies
-    alternately, then greedy of briefly trained learners."""
+def load_strategy(path: Path) -> np.ndarray:
+    loaded = np.load(path)
+    return (loaded["strategy"] if path.suffix == ".npz" else loaded).astype(np.int64)
+
+
+def strategies(size: int, count: int, trained: list[int],
+               files: list[Path]) -> Iterator[tuple[str, np.ndarray]]:
+    """``(name, strategy)``: the saved ones, greedy of untrained networks and random controller
+    strategies alternately, then greedy of briefly trained learners."""
+    for path in files:
+        yield path.name, load_strategy(path)
     rng = np.random.default_rng(0)
     for seed in range(count):
         run = deep_run(size, seed)
@@ -75,13 +88,27 @@ def timed_certification(product, strategy, sources, backend):
     started = time.perf_counter()
     try:
         values, error = certified_probability(product, strategy, sources, backend), None
-    except DeepCSRLError as failure:
+    except (DeepCSRLError, SolverError) as failure:  # bad input, or a solver that gave up
         values, error = None, f"{type(failure).__name__}: {failure}"
     return values, time.perf_counter() - started, error
 
 
+def storm_difference(product, strategy, sources, values) -> str:
+    """Storm's certification without a time limit against ``values`` on the ``sources``."""
+    from deepcsrl.exact import storm
+
+    limit, storm.MIN_SECONDS = storm.MIN_SECONDS, float("inf")
+    try:
+        checked, seconds, error = timed_certification(product, strategy, sources, "storm")
+    finally:
+        storm.MIN_SECONDS = limit
+    if error:
+        return f"Storm FAILED: {error}"
+    return f"Storm {seconds:.1f} s, differs by {np.abs(checked - values)[sources].max():.1e}"
+
+
 def bench(size: int, count: int, trained: list[int], modes: list[str],
-          backend: str) -> tuple[int, int]:
+          backend: str, files: list[Path], check_storm: bool) -> tuple[int, int]:
     """Print one line per strategy; returns (strategies, strategies all of whose
     certifications returned)."""
     run = deep_run(size, 0)
@@ -91,7 +118,7 @@ def bench(size: int, count: int, trained: list[int], modes: list[str],
           f"backend {backend}", flush=True)
     seconds = dict.fromkeys(modes, 0.0)
     total = returned = 0
-    for name, strategy in strategies(size, count, trained):
+    for name, strategy in strategies(size, count, trained, files):
         results = {}
         for mode in modes:
             results[mode] = timed_certification(
@@ -111,6 +138,8 @@ def bench(size: int, count: int, trained: list[int], modes: list[str],
             difference = float(np.abs(values[0][sources] - values[1][sources]).max())
             parts.append(f"{results['whole'][1] / max(results['restricted'][1], 1e-9):.1f}x, "
                          f"max difference {difference:.1e}")
+        if check_storm and values:
+            parts.append(storm_difference(product, strategy, sources, values[0]))
         print(f"  {name:<22} " + ", ".join(parts + errors), flush=True)
     print("  total: " + ", ".join(f"{mode} {s:.1f} s" for mode, s in seconds.items())
           + f"; every certification returned for {returned} of {total} strategies", flush=True)
@@ -128,10 +157,17 @@ def main() -> None:
                         choices=["whole", "restricted"])
     parser.add_argument("--backend", default="auto", choices=BACKENDS,
                         help="how maximal reachability is solved (exact.backend)")
+    parser.add_argument("--strategy-files", type=Path, nargs="*", default=[],
+                        help="saved strategies (.npy, or .npz with 'strategy') to certify too")
+    parser.add_argument("--check-storm", action="store_true",
+                        help="also certify with Storm, no time limit, and print the difference")
     args = parser.parse_args()
+    if args.strategy_files and len(args.sizes) != 1:
+        parser.error("--strategy-files belong to one product: give one --sizes")
     torch.set_num_threads(1)
     for size in args.sizes:
-        bench(size, args.strategies, [int(t) for t in args.trained], args.certify, args.backend)
+        bench(size, args.strategies, [int(t) for t in args.trained], args.certify, args.backend,
+              args.strategy_files, args.check_storm)
 
 
 if __name__ == "__main__":

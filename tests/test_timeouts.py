@@ -36,3 +36,10 @@ def test_what_the_child_raised_is_reported():
 def test_a_child_that_dies_is_reported():
     with pytest.raises(ChildFailed, match="died without an answer"):
         call_with_timeout(lambda: os._exit(3), timeout_s=30)
+
+
+def test_no_limit_still_brings_back_a_large_answer():
+    # a limit too large for poll (it raised, and the parent then waited on a child blocked on
+    # writing its answer to a pipe nobody read: a hang) is taken as no limit
+    finished, answer = call_with_timeout(lambda: np.ones(10**6), timeout_s=float("inf"))
+    assert finished and answer.sum() == 10**6
