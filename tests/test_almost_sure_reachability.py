@@ -6,7 +6,13 @@ from pathlib import Path
 import numpy as np
 
 from deepcsrl.exact import certified_probability
-from deepcsrl.exact.mdp import MDP, almost_surely_reach, max_reachability
+from deepcsrl.exact.mdp import (
+    MDP,
+    almost_surely_reach,
+    can_reach,
+    evaluate_reachability,
+    max_reachability,
+)
 from deepcsrl.product import build_product
 
 DATA = Path(__file__).parent / "data"
@@ -14,16 +20,18 @@ DATA = Path(__file__).parent / "data"
 
 def test_a_loop_that_can_be_left_towards_the_target_reaches_it_almost_surely():
     # 0 -a-> {0: 0.9, 1: 0.1}; 1 is the target; 2 -a-> {1: 0.5, 3: 0.5}, 3 a sink;
-    # 4 -a-> 0 or -b-> 3: some strategy (a) reaches 1 surely, another (b) never
+    # 4 -a-> 0 or -b-> 3: some strategy (a) reaches 1 surely, another (b) never;
+    # 5 -a-> {1: 0.5, 3: 0.5} (one step from 1, but a gamble) or -b-> 0 (two steps, sure)
     successors = np.array([[[0, 1], [0, 0]], [[1, 0], [0, 0]], [[1, 3], [0, 0]],
-                           [[3, 0], [0, 0]], [[0, 0], [3, 0]]])
+                           [[3, 0], [0, 0]], [[0, 0], [3, 0]], [[1, 3], [0, 0]]])
     probabilities = np.array([[[.9, .1], [0, 0]], [[1, 0], [0, 0]], [[.5, .5], [0, 0]],
-                              [[1, 0], [0, 0]], [[1, 0], [1, 0]]])
+                              [[1, 0], [0, 0]], [[1, 0], [1, 0]], [[.5, .5], [1, 0]]])
     mdp = MDP(successors, probabilities, probabilities.sum(axis=2) > 0)
-    target = np.array([False, True, False, False, False])
-    assert almost_surely_reach(mdp, target).tolist() == [True, True, False, False, True]
+    target = np.array([False, True, False, False, False, False])
+    assert almost_surely_reach(mdp, target).tolist() == [True, True, False, False, True, True]
     values, strategy = max_reachability(mdp, target)
-    assert values.tolist() == [1.0, 1.0, 0.5, 0.0, 1.0] and strategy[4] == 0
+    assert values.tolist() == [1.0, 1.0, 0.5, 0.0, 1.0, 1.0]
+    assert strategy[4] == 0 and strategy[5] == 1  # the returned strategy attains the values
 
 
 def random_mdp(rng, n=8, actions=2, successors=2):
@@ -50,7 +58,10 @@ def test_the_graph_finds_exactly_the_states_worth_one_on_random_mdps():
         sure = almost_surely_reach(mdp, target)
         assert sure.tolist() == (values > 1 - 1e-6).tolist()
         worth_one += int((sure & ~target).sum())
-        np.testing.assert_allclose(max_reachability(mdp, target)[0], values, atol=1e-6)
+        maximum, strategy = max_reachability(mdp, target)
+        np.testing.assert_allclose(maximum, values, atol=1e-6)
+        attained = evaluate_reachability(mdp, strategy, target, ~can_reach(mdp, target))
+        np.testing.assert_allclose(attained, values, atol=1e-6)  # the strategy returned
     assert worth_one > 50  # the check saw states worth 1 that are not targets
 
 

@@ -156,6 +156,15 @@ def _distance_to(mdp: MDP, target: np.ndarray) -> np.ndarray:
     return distance
 
 
+def _closer_strategy(mdp: MDP, target: np.ndarray) -> np.ndarray:
+    """``int64 [n]``: an available action with a successor one step closer to ``target`` over
+    the graph of ``mdp.mask`` (the first available action where there is none)."""
+    distance = _distance_to(mdp, target)
+    closer = (distance[mdp.successors] == (distance - 1)[:, None, None]) & (mdp.probabilities > 0)
+    closer = closer.any(axis=2) & mdp.mask
+    return np.where(closer.any(axis=1), closer.argmax(axis=1), mdp.mask.argmax(axis=1))
+
+
 def evaluate_reachability(mdp: MDP, strategy: np.ndarray, target: np.ndarray,
                           zero: np.ndarray, guess: np.ndarray | None = None) -> np.ndarray:
     """Probability of reaching ``target`` under a pure strategy, given the states ``zero`` that
@@ -231,13 +240,15 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
     Returns:
         ``(values [n], strategy [n])``.
     """
-    target = almost_surely_reach(mdp, target)
+    sure = almost_surely_reach(mdp, target)
+    # where the target is reached almost surely: an action that never leaves that region and
+    # comes one step closer inside it (so it does reach the target w.p. 1; iteration keeps it)
+    stays = mdp.mask & sure[:, None] & ~(~sure[mdp.successors]
+                                          & (mdp.probabilities > 0)).any(axis=2)
+    inside = _closer_strategy(MDP(mdp.successors, mdp.probabilities, stays), target)
+    target = sure
     zero = ~can_reach(mdp, target)
-    distance = _distance_to(mdp, target)
-    # strategy: an action with a successor one step closer (any available action elsewhere)
-    closer = (distance[mdp.successors] == (distance - 1)[:, None, None]) & (mdp.probabilities > 0)
-    closer = closer.any(axis=2) & mdp.mask
-    strategy = np.where(closer.any(axis=1), closer.argmax(axis=1), mdp.mask.argmax(axis=1))
+    strategy = np.where(sure, inside, _closer_strategy(mdp, target))
     values, solved = None, None  # solved: (strategy, values) of the last evaluation that worked
     for _ in range(max_iterations):
         try:
