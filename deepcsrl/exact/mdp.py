@@ -111,11 +111,16 @@ def almost_surely_reach(mdp: MDP, target: np.ndarray) -> np.ndarray:
     ``R`` from whose states ``target`` is reachable using only actions that never leave ``R``."""
     keep = np.ones(mdp.num_states, dtype=bool)
     while True:
-        leaves = (~keep[mdp.successors] & (mdp.probabilities > 0)).any(axis=2)  # [n, A]
-        inside = can_reach(mdp, target, mdp.mask & ~leaves) & keep
+        inside = can_reach(mdp, target, _staying_actions(mdp, keep)) & keep
         if np.array_equal(inside, keep):
             return keep
         keep = inside
+
+
+def _staying_actions(mdp: MDP, region: np.ndarray) -> np.ndarray:
+    """``bool [n, A]``: the available actions of ``region``'s states (``bool [n]``) that never
+    leave it."""
+    return mdp.stays_within(mdp.mask, np.where(region, 0, -1))
 
 
 def reachable_from(mdp: MDP, sources: np.ndarray) -> np.ndarray:
@@ -243,9 +248,8 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
     sure = almost_surely_reach(mdp, target)
     # where the target is reached almost surely: an action that never leaves that region and
     # comes one step closer inside it (so it does reach the target w.p. 1; iteration keeps it)
-    stays = mdp.mask & sure[:, None] & ~(~sure[mdp.successors]
-                                          & (mdp.probabilities > 0)).any(axis=2)
-    inside = _closer_strategy(MDP(mdp.successors, mdp.probabilities, stays), target)
+    staying = MDP(mdp.successors, mdp.probabilities, _staying_actions(mdp, sure))
+    inside = _closer_strategy(staying, target)
     target = sure
     zero = ~can_reach(mdp, target)
     strategy = np.where(sure, inside, _closer_strategy(mdp, target))
