@@ -25,6 +25,17 @@ COARSE_TOLERANCE = 1e-9
 """Smallest gain a policy-iteration switch needs after a strict iteration failed (see
 :func:`max_reachability`)."""
 
+VERIFY_MARGIN = 1e-9
+"""How far above the values :func:`max_reachability` returns it proves the maximum cannot be."""
+
+VERIFY_SWEEPS = 200
+"""Bellman backups :func:`verify_upper_bound` tries before it gives up."""
+
+ROUNDING = 1e-13
+"""Slack for float round-off when :func:`verify_upper_bound` compares a backup with its input.
+Inside an end component a backup of equal values is an average of them, which float sums miss
+by a few ulps (2e-15 seen at N = 10), so an exact comparison fails on exact values."""
+
 
 BACKENDS = ("auto", "storm", "native")
 """How :func:`max_reachability_values` solves: ``storm`` (Storm's optimistic value iteration,
@@ -170,6 +181,49 @@ def _closer_strategy(mdp: MDP, target: np.ndarray) -> np.ndarray:
     return np.where(closer.any(axis=1), closer.argmax(axis=1), mdp.mask.argmax(axis=1))
 
 
+def action_values(mdp: MDP, values: np.ndarray) -> np.ndarray:
+    """``float64 [n, A]``: expected ``values`` after each action (``-inf`` where unavailable)."""
+    q = (mdp.probabilities * values[mdp.successors]).sum(axis=2)
+    return np.where(mdp.mask, q, -np.inf)
+
+
+def verify_upper_bound(mdp: MDP, target: np.ndarray, zero: np.ndarray, values: np.ndarray,
+                       margin: float = VERIFY_MARGIN,
+                       sweeps: int = VERIFY_SWEEPS) -> np.ndarray | None:
+    """A proof that the maximal probability of reaching ``target`` is nowhere above ``values +
+    margin``, or ``None`` where none was found.
+
+    The maximum is the *least* fixed point of the Bellman operator ``T`` on ``[0, 1]^n``, so any
+    ``u`` with ``T(u) <= u`` bounds it from above (Knaster–Tarski), whatever end components the
+    MDP has. This guesses ``u = values + margin`` and, where a backup still rises above it,
+    applies ``T`` again up to ``sweeps`` times (the check of optimistic value iteration,
+    Hartmanns & Kaminski, CAV 2020). Values below the maximum by more than ``margin`` can never
+    pass: that is what makes a result of policy iteration safe to certify with. (In float
+    arithmetic the comparison allows :data:`ROUNDING`; a value short of the maximum hides under
+    that slack only where plays stay ~``margin / ROUNDING`` steps among undecided states.)
+
+    Args:
+        target, zero: ``bool [n]``: states worth 1, and states that cannot reach ``target``.
+        values: ``float64 [n]``, e.g. a strategy's reachability probabilities.
+
+    Returns:
+        ``float64 [n]``: the proven upper bound ``u`` (``<= values + margin``), or ``None``.
+    """
+    undecided = ~target & ~zero
+    guess = np.where(target, 1.0, np.where(zero, 0.0, np.minimum(values + margin, 1.0)))
+    upper = guess
+    for _ in range(sweeps):
+        # probabilities are at most 1, so is the maximum: clipping keeps T monotone, same lfp
+        backup = np.where(undecided, np.minimum(action_values(mdp, upper).max(axis=1), 1.0),
+                          upper)
+        if (backup <= upper + ROUNDING).all():
+            return upper
+        # the backup where it is lower too: a tighter candidate, still above the maximum if
+        # ``upper`` was; never above the guess, which is all the caller is told
+        upper = np.minimum(backup, guess)
+    return None
+
+
 def evaluate_reachability(mdp: MDP, strategy: np.ndarray, target: np.ndarray,
                           zero: np.ndarray, guess: np.ndarray | None = None) -> np.ndarray:
     """Probability of reaching ``target`` under a pure strategy, given the states ``zero`` that
@@ -233,7 +287,7 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
     strict iteration succeeds. After such a back-off the values are a strategy's, hence never
     above the maximum, but they can be below it by far more than ``coarse_tolerance``: gains
     under it add up along long paths (N = 20, session 11: 3.6e-4 below at 286,856 states after a
-    warm start that backed off), and the warning says so.
+    warm start that backed off). The check below refuses such values.
 
     States that reach ``target`` almost surely are found by graph (:func:`almost_surely_reach`)
     and join it before the iteration, as in Storm and PRISM. Without that, regions worth exactly
@@ -242,8 +296,15 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
     and on an N = 10 certification the strict iteration cycled (period 15, 1,000 iterations)
     while the coarse one stopped 0.35 below the maximum (Storm: 1.0).
 
+    The result is checked before it is returned: :func:`verify_upper_bound` proves the maximum
+    at most ``VERIFY_MARGIN`` above the values everywhere (values attained by the strategy, so
+    never above the maximum), and a result it cannot prove raises instead of being returned.
+
     Returns:
         ``(values [n], strategy [n])``.
+
+    Raises:
+        SolverError: no convergence, or values the check could not prove near the maximum.
     """
     sure = almost_surely_reach(mdp, target)
     # where the target is reached almost surely: an action that never leaves that region and
@@ -262,15 +323,18 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
             if solved is None or tolerance >= coarse_tolerance:
                 raise
             log.warning("max_reachability: %s after switches on gains of %.0e; back to the last "
-                        "strategy evaluated, switching only on gains above %.0e (the values may "
-                        "then fall short of the maximum by more than that)", failure,
+                        "strategy evaluated, switching only on gains above %.0e", failure,
                         tolerance, coarse_tolerance)
             (strategy, values), tolerance = solved, coarse_tolerance
-        q = (mdp.probabilities * values[mdp.successors]).sum(axis=2)
-        q = np.where(mdp.mask, q, -np.inf)
+        q = action_values(mdp, values)
         current = q[np.arange(mdp.num_states), strategy]
         better = (q.max(axis=1) > current + tolerance) & ~target & ~zero
         if not better.any():
+            if verify_upper_bound(mdp, target, zero, values) is None:
+                raise SolverError(
+                    f"max_reachability: policy iteration stopped at values that could not be "
+                    f"proven within {VERIFY_MARGIN:.0e} of the maximum (switches on gains above "
+                    f"{tolerance:.0e}); refusing them rather than certify too high")
             return values, strategy
         strategy = np.where(better, q.argmax(axis=1), strategy)
     raise SolverError("max_reachability: policy iteration did not converge")
