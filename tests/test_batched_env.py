@@ -91,6 +91,31 @@ def test_starts_and_bad_actions(product):
         fixed.step(torch.ones(10, dtype=torch.int64))
 
 
+def test_a_share_of_starts_falls_on_the_focus_states(product):
+    real = np.flatnonzero(~product.is_dummy)
+    focus = real[[3, 17, 40]]
+    n = 20_000
+    starts = BatchedProductEnv(product, n, seed=7, focus_starts=focus,
+                               focus_share=0.5).reset().numpy()
+    focused = np.isin(starts, focus).mean()
+    uniform_hits = len(focus) / len(real)  # the uniform half lands on them too, rarely
+    assert abs(focused - (0.5 + 0.5 * uniform_hits)) < 0.02
+    assert not product.is_dummy[starts].any()
+    everything = BatchedProductEnv(product, 500, seed=7, focus_starts=focus, focus_share=1.0)
+    assert np.isin(everything.reset().numpy(), focus).all()
+    # a share of 0 draws the same plays as no focus at all (old runs stay bit for bit)
+    plain = BatchedProductEnv(product, 64, seed=8).reset()
+    assert torch.equal(BatchedProductEnv(product, 64, seed=8, focus_starts=focus,
+                                         focus_share=0.0).reset(), plain)
+    dummy = np.flatnonzero(product.is_dummy)[:1]
+    with pytest.raises(ValueError, match="dummy"):
+        BatchedProductEnv(product, 4, focus_starts=dummy, focus_share=0.5)
+    with pytest.raises(ValueError, match="product states"):
+        BatchedProductEnv(product, 4, focus_starts=[product.num_states], focus_share=0.5)
+    with pytest.raises(ValueError, match="focus_share"):
+        BatchedProductEnv(product, 4, focus_starts=focus, focus_share=1.5)
+
+
 def test_round_off_mass_never_falls_on_a_padding_slot():
     """Probabilities summing to 1 - 1e-10 over fewer successors than the padding: a draw just
     below 1 must still land on a real successor."""

@@ -59,13 +59,20 @@ class BatchedProductEnv:
         seed: seeds the sampling generator (same seed, same plays on one device).
         restart_dead: end a play when it enters a dead state (:attr:`dead`; ``terminated``)
             and restart it; random starts then avoid dead states (unless every state is dead).
+        focus_starts: product states (``int [m]``, e.g. those an evaluation certifies) where a
+            share ``focus_share`` of the random starts is drawn uniformly; the rest are drawn
+            as without them. A reset the user of a simulator chooses, like ``random_start``.
+        focus_share: in ``[0, 1]``; 0 (the default) draws exactly as without ``focus_starts``.
     """
 
     def __init__(self, product: ProductGame, num_envs: int, max_steps: int = 1000,
                  random_start: bool = True, device: str | torch.device = "cpu",
-                 seed: int | None = None, restart_dead: bool = False) -> None:
+                 seed: int | None = None, restart_dead: bool = False,
+                 focus_starts: np.ndarray | None = None, focus_share: float = 0.0) -> None:
         if num_envs < 1 or max_steps < 1:
             raise ValueError(f"need num_envs >= 1 and max_steps >= 1, got {num_envs}, {max_steps}")
+        if not 0.0 <= focus_share <= 1.0:
+            raise ValueError(f"focus_share must lie in [0, 1], got {focus_share}")
         self.device = torch.device(device)
         self.num_envs, self.max_steps, self.random_start = num_envs, max_steps, random_start
         self.num_states, self.num_actions = product.num_states, product.num_actions
@@ -111,6 +118,15 @@ class BatchedProductEnv:
             startable = ~product.is_dummy
         self._starts = tensor(np.flatnonzero(startable), torch.int64)
         self._fixed_start = int(product.start)
+        self.focus_share = float(focus_share) if focus_starts is not None else 0.0
+        if self.focus_share > 0:
+            focus = np.asarray(focus_starts, dtype=np.int64).reshape(-1)
+            if focus.size == 0 or focus.min() < 0 or focus.max() >= self.num_states:
+                raise ValueError(f"focus_starts must be product states in [0, "
+                                 f"{self.num_states}), got {focus_starts!r}")
+            if product.is_dummy[focus].any():
+                raise ValueError("focus_starts must not hold ε-dummy states")
+            self._focus = tensor(focus, torch.int64)
         self.generator = torch.Generator(device=self.device)
         if seed is not None:
             self.generator.manual_seed(int(seed))
@@ -144,7 +160,14 @@ class BatchedProductEnv:
             return torch.full((count,), self._fixed_start, dtype=torch.int64, device=self.device)
         pick = torch.randint(len(self._starts), (count,), generator=self.generator,
                              device=self.device)
-        return self._starts.index_select(0, pick)
+        starts = self._starts.index_select(0, pick)
+        if self.focus_share > 0:  # drawn only then: without a focus the stream is unchanged
+            focused = torch.rand(count, generator=self.generator, device=self.device,
+                                 dtype=torch.float64) < self.focus_share
+            pick = torch.randint(len(self._focus), (count,), generator=self.generator,
+                                 device=self.device)
+            starts = torch.where(focused, self._focus.index_select(0, pick), starts)
+        return starts
 
     def reset(self) -> torch.Tensor:
         """Start every play afresh; returns the states ``[N]``."""

@@ -91,6 +91,10 @@ class DeepConfig(DiscountCurriculum):
     """End a play that enters a dead state (its DRA state can never earn reward or accept again:
     worth exactly 0) and restart it elsewhere, instead of spending the rest of the episode
     there (see :class:`~deepcsrl.envs.batched.BatchedProductEnv`)."""
+    evaluated_starts: float = 0.0
+    """Share of episode starts drawn among the states an evaluation certifies (the start and
+    the grid's cells), the rest uniformly among all states (``focus_share`` of
+    :class:`~deepcsrl.envs.batched.BatchedProductEnv`)."""
     n_step: int = 32
     """Steps per play per iteration; a transition runs on through up to ``n_step`` greedy steps."""
     relabel: bool = True
@@ -223,7 +227,7 @@ class DeepConfig(DiscountCurriculum):
             "total_steps", "num_envs", "episode_length", "n_step", "hidden", "layers",
             "buffer_size", "batch_size", "gradient_steps", "target_update_every",
             "balanced_slots")},
-        "balanced_replay": (0, 1, "[]"),
+        "balanced_replay": (0, 1, "[]"), "evaluated_starts": (0, 1, "[]"),
         "learning_starts": (0, None, "[]"), "loop_steps": (0, None, "[]"),
         "learning_rate": (0, None, "()"),
         "learning_rate_end": (0, None, "[]"), "learning_rate_decay": (0, 1, "(]"),

@@ -65,6 +65,9 @@ class TabularConfig(DiscountCurriculum):
     """End a play that enters a dead state (its DRA state can never earn reward or accept again:
     worth exactly 0) and restart it elsewhere, instead of spending the rest of the episode
     there (see :class:`~deepcsrl.envs.batched.BatchedProductEnv`)."""
+    evaluated_starts: float = 0.0
+    """Share of episode starts drawn among the states an evaluation certifies (the start and
+    the grid's cells), the rest uniformly among all states."""
     epsilon_start: float = 0.5
     """ε-greedy for both players, falling linearly from this (the paper's) ..."""
     epsilon_end: float = 0.05
@@ -115,6 +118,7 @@ class TabularConfig(DiscountCurriculum):
     RANGES: ClassVar[dict] = {
         "total_steps": (1, None, "[]"), "num_envs": (1, None, "[]"),
         "episode_length": (1, None, "[]"), "epsilon_start": (0, 1, "[]"),
+        "evaluated_starts": (0, 1, "[]"),
         "epsilon_end": (0, 1, "[]"), "alpha_start": (0, 1, "[]"), "alpha_end": (0, 1, "[]"),
         "q_init": (None, None, "[]"), "rollout_length": (1, None, "[]"), "lam": (0, 1, "[]"),
         "action_gap": (0, 1, "[)"), "average_horizon": (0, None, "[]"),

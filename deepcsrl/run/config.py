@@ -13,7 +13,7 @@ from omegaconf import DictConfig, OmegaConf
 from deepcsrl.configs.schema import AGENTS, RUN_OPTIONS
 from deepcsrl.envs import BatchedProductEnv
 from deepcsrl.exact import OptimumBounds
-from deepcsrl.experiment import ConfigError, Setup, build_setup, optimum
+from deepcsrl.experiment import ConfigError, Setup, build_setup, evaluated_states, optimum
 from deepcsrl.learn import Learner
 from deepcsrl.learn.deep import DeepConfig, DeepLearner
 from deepcsrl.learn.networks import (
@@ -150,7 +150,9 @@ def build_run(cfg: DictConfig, out_dir: Path) -> Run:
         log.info("train.optimum=skip: training without the exact optimum (strategies are "
                  "certified, the optimum is unknown)")
     env = BatchedProductEnv(product, config.num_envs, config.episode_length, random_start=True,
-                            device=device, seed=int(cfg.seed), restart_dead=config.restart_dead)
+                            device=device, seed=int(cfg.seed), restart_dead=config.restart_dead,
+                            focus_starts=evaluated_states(setup.grid, product),
+                            focus_share=config.evaluated_starts)
     learner = new_learner(cfg, config, env, setup)
     env.reset()
     if saved is not None:  # continue bit for bit: learner, plays and their generator
