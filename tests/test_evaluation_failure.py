@@ -1,6 +1,7 @@
 """A certification that the exact module cannot compute never ends a run: it is logged, marked in
-``history`` and the run goes on (the solver failure is simulated; real ones happen on large
-products, e.g. an ill-conditioned linear solve)."""
+``history`` and the run goes on; nor does a bound end a solve for the optimum (the solver failure
+is simulated; real ones happen on large products, e.g. an ill-conditioned linear solve or values
+that cannot be proven)."""
 
 import json
 import logging
@@ -48,3 +49,32 @@ def test_a_failed_certification_is_marked_and_the_run_goes_on(tmp_path, monkeypa
     np.testing.assert_array_equal(kept, refused[0])
     assert sorted(p.name for p in tmp_path.glob("uncertified_strategy_*")) == \
         [f"uncertified_strategy_{failed['env_steps']}.npy"]
+
+
+def test_a_bound_the_solver_cannot_compute_becomes_the_trivial_one(monkeypatch, caplog):
+    """The optimum's bounds survive a solver failure too: the attempt's upper bound is 1 (still
+    sound) and logged, its lower bound is the certified one, and a later attempt tightens."""
+    import deepcsrl.exact.certify as certify_module
+    from deepcsrl.exact import optimum_bounds
+    from deepcsrl.experiment import build_setup
+
+    setup = build_setup(compose(["+exp=adversary"]))
+    real = certify_module.upper_bound_from_environment
+    attempts = []
+
+    def first_fails(product, strategy, backend="native"):
+        attempts.append(product.discounts)
+        if len(attempts) == 1:
+            raise SolverError("values could not be proven (simulated)")
+        return real(product, strategy, backend)
+
+    monkeypatch.setattr(certify_module, "upper_bound_from_environment", first_fails)
+    with caplog.at_level(logging.WARNING):
+        bounds = optimum_bounds(setup.game, setup.automaton)
+    first = bounds.attempts[0]
+    real_states = ~bounds.product.is_dummy
+    assert (first.upper[real_states] == 1.0).all() and first.gap > 0.5
+    assert "the upper bound at" in caplog.text and "trivial bound 1" in caplog.text
+    assert len(bounds.attempts) == 2 and bounds.exact  # the second attempt closed the gap
+    lower, upper = bounds.at(bounds.product.start)
+    assert abs(lower - 0.2) < 1e-9 and abs(upper - 0.2) < 1e-9

@@ -28,13 +28,14 @@ do not meet, :func:`optimum_bounds` tries tighter discounts.
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from deepcsrl.errors import DeepCSRLError
+from deepcsrl.errors import DeepCSRLError, SolverError
 from deepcsrl.exact.discounted import DiscountedSolution, solve_discounted
 from deepcsrl.exact.mdp import (
     MDP,
@@ -46,6 +47,8 @@ from deepcsrl.exact.mdp import (
 from deepcsrl.games.game import CONTROLLER, ENVIRONMENT, StochasticGame
 from deepcsrl.logic.automaton import RabinAutomaton
 from deepcsrl.product import DEFAULT_MAX_STATES, Discounts, ProductGame, build_product
+
+log = logging.getLogger(__name__)
 
 EXACT_TOLERANCE = 1e-9
 """Bounds closer than this count as equal (the optimum is then exact)."""
@@ -311,6 +314,18 @@ class OptimumBounds:
         return float(self.lower[state]), float(self.upper[state])
 
 
+def _bound_or_trivial(bound: Callable[..., np.ndarray], product: ProductGame,
+                      strategy: np.ndarray, backend: str, trivial: float, what: str) -> np.ndarray:
+    """``bound(product, strategy, backend=backend)``, or ``trivial`` at every real state
+    (``nan`` at dummies) where the exact module cannot compute it (logged)."""
+    try:
+        return bound(product, strategy, backend=backend)
+    except SolverError as failure:
+        log.warning("%s could not be computed (%s); using the trivial bound %g there", what,
+                    failure, trivial)
+        return np.where(product.is_dummy, np.nan, trivial)
+
+
 def optimum_bounds(
     game: StochasticGame,
     automaton: RabinAutomaton,
@@ -330,6 +345,10 @@ def optimum_bounds(
     (:data:`deepcsrl.exact.mdp.BACKENDS`); the upper bound's is solved natively unless
     ``backend="storm"``: Storm's value iteration converges slowly on the controller's
     best-response MDPs (N = 20: over 15 minutes, where native policy iteration takes ~4).
+
+    A bound the exact module cannot compute (:class:`~deepcsrl.errors.SolverError`, e.g. values
+    it cannot prove) is replaced by the trivial one for that attempt — 0 below, 1 above, still
+    sound — and logged; the other attempts' bounds still tighten it.
     """
     upper_backend = "storm" if backend == "storm" else "native"
     schedule = [d if isinstance(d, Discounts) else Discounts(*d) for d in discount_schedule]
@@ -340,9 +359,11 @@ def optimum_bounds(
         # warm start: the previous discounts' strategies are usually nearly optimal here too
         solution = solve_discounted(product, initial_strategy=None if result is None
                                     else result.attempts[-1].solution.strategy)
-        lower = np.where(product.is_dummy, np.nan,
-                         certified_probability(product, solution.strategy, backend=backend))
-        upper = upper_bound_from_environment(product, solution.strategy, upper_backend)
+        lower = np.where(product.is_dummy, np.nan, _bound_or_trivial(
+            certified_probability, product, solution.strategy, backend, 0.0,
+            f"the lower bound at {discounts}"))
+        upper = _bound_or_trivial(upper_bound_from_environment, product, solution.strategy,
+                                  upper_backend, 1.0, f"the upper bound at {discounts}")
         attempt = BoundsAttempt(discounts, solution, lower, upper, time.perf_counter() - started)
         if on_attempt is not None:
             on_attempt(attempt)
