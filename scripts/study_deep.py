@@ -11,8 +11,10 @@ only; no learner reads the model):
     python scripts/study_deep.py critical --run DIR       # which wrong actions of a run cost it
     python scripts/study_deep.py dead --exp adversary     # steps spent in dead states
 
-``fit``: how well the default network (64 x 1, one-hot) can represent the exact discounted Q*
-(Adam on every state-action, step size falling to 0), and whether its greedy strategy certifies.
+``fit``: how well the experiment's network (its ``agent.encoding``, ``hidden``, ``layers``;
+overrides change them) can represent the exact discounted Q* (Adam on uniformly drawn states,
+step size falling to 0), and whether its greedy strategy certifies: the network's capacity,
+apart from learning.
 ``sweeps``: Shapley value-iteration sweeps from 0 (each a one-step backup of every state), the
 certified probability of the greedy strategy after each count: how far one-step backups must
 carry values before the ranking of actions is right. ``curriculum``: the same sweeps, but the
@@ -75,7 +77,7 @@ from deepcsrl.learn.rollout import (
     learning_discounts,
 )
 from deepcsrl.product import build_product
-from deepcsrl.run.config import agent_config, new_learner
+from deepcsrl.run.config import agent_config, network_features, new_learner
 
 
 def _certified(setup, product, strategy) -> str:
@@ -84,14 +86,18 @@ def _certified(setup, product, strategy) -> str:
            f"{grid_mean(grid_table(setup.grid, product, c)):.4f}"
 
 
-def fit(setup, product, steps: int) -> None:
+def fit(cfg, setup, product, steps: int) -> None:
     solution = solve_discounted(product)
     q_star = exact_q_values(product, solution.values)
     env = BatchedProductEnv(product, 8, 10)
     scale = 1.0 / (1.0 - setup.discounts.gamma_b)
     torch.manual_seed(0)
-    network = QNetwork(product_features(env, one_hot_game_features(setup.game.num_states)),
-                       env.num_actions)
+    agent = cfg.agent  # the experiment's network: encoding, hidden, layers, layer_norm
+    network = QNetwork(network_features(cfg, env, setup), env.num_actions,
+                       int(agent.get("hidden", 64)), int(agent.get("layers", 1)),
+                       bool(agent.get("layer_norm", False)))
+    print(f"network: {agent.get('encoding', 'one_hot')} encoding, "
+          f"{agent.get('hidden', 64)} x {agent.get('layers', 1)}")
     mask = env.action_mask
     target = torch.tensor(np.where(mask.numpy(), q_star, 0.0), dtype=torch.float32) * scale
     optimizer = torch.optim.Adam(network.parameters(), lr=1e-3)
@@ -359,7 +365,7 @@ def main() -> None:
     setup = build_setup(cfg)
     product = build_product(setup.game, setup.automaton, setup.discounts)
     started = time.perf_counter()
-    {"fit": lambda: fit(setup, product, args.steps),
+    {"fit": lambda: fit(cfg, setup, product, args.steps),
      "sweeps": lambda: sweeps(setup, product, sorted(args.counts)),
      "curriculum": lambda: curriculum(setup, product, sorted(args.counts), args.shortening,
                                       args.curriculum_sweeps),

@@ -91,17 +91,21 @@ def check_train_options(cfg: DictConfig) -> None:
                           ) from None
 
 
+def network_features(cfg: DictConfig, env: BatchedProductEnv, setup: Setup) -> torch.Tensor:
+    """``int64 [P, F]``: the categorical features of every product state that ``agent.encoding``
+    names (see :class:`~deepcsrl.learn.networks.QNetwork`)."""
+    encoding = cfg.agent.get("encoding", "one_hot")  # checked by agent_config
+    if encoding == "product":
+        return product_state_features(env)
+    return product_features(env, grid_game_features(
+        setup.grid.robot_cell, setup.grid.adversary_cell) if encoding == "grid"
+        else one_hot_game_features(setup.game.num_states))
+
+
 def new_learner(cfg: DictConfig, config, env: BatchedProductEnv, setup: Setup):
     if cfg.agent.name == "tabular":
         return TabularLearner.fresh(env, config)
-    encoding = cfg.agent.get("encoding", "one_hot")  # checked by agent_config
-    if encoding == "product":
-        features = product_state_features(env)
-    else:
-        features = product_features(env, grid_game_features(
-            setup.grid.robot_cell, setup.grid.adversary_cell) if encoding == "grid"
-            else one_hot_game_features(setup.game.num_states))
-    return DeepLearner(env, config, features, seed=int(cfg.seed))
+    return DeepLearner(env, config, network_features(cfg, env, setup), seed=int(cfg.seed))
 
 
 @dataclass
