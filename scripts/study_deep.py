@@ -355,7 +355,7 @@ def main() -> None:
                         help="expected: one sampled successor instead of the expectation")
     parser.add_argument("overrides", nargs="*",
                         help="Hydra overrides, e.g. discounts.gamma_b=0.995")
-    args = parser.parse_args()
+    args = parser.parse_intermixed_args()  # overrides before or after options
     torch.set_num_threads(1)
     if args.study == "critical":
         if args.run is None:
