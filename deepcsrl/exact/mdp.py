@@ -331,10 +331,12 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
         better = (q.max(axis=1) > current + tolerance) & ~target & ~zero
         if not better.any():
             if verify_upper_bound(mdp, target, zero, values) is None:
+                rise = np.where(~target & ~zero, q.max(axis=1) - values, 0.0)
                 raise SolverError(
                     f"max_reachability: policy iteration stopped at values that could not be "
                     f"proven within {VERIFY_MARGIN:.0e} of the maximum (switches on gains above "
-                    f"{tolerance:.0e}); refusing them rather than certify too high")
+                    f"{tolerance:.0e}; one backup still raises {int((rise > 0).sum())} values, "
+                    f"by up to {rise.max():.1e}); refusing them rather than certify too high")
             return values, strategy
         strategy = np.where(better, q.argmax(axis=1), strategy)
     raise SolverError("max_reachability: policy iteration did not converge")
