@@ -92,12 +92,11 @@ def fit(cfg, setup, product, steps: int) -> None:
     env = BatchedProductEnv(product, 8, 10)
     scale = 1.0 / (1.0 - setup.discounts.gamma_b)
     torch.manual_seed(0)
-    agent = cfg.agent  # the experiment's network: encoding, hidden, layers, layer_norm
-    network = QNetwork(network_features(cfg, env, setup), env.num_actions,
-                       int(agent.get("hidden", 64)), int(agent.get("layers", 1)),
-                       bool(agent.get("layer_norm", False)))
-    print(f"network: {agent.get('encoding', 'one_hot')} encoding, "
-          f"{agent.get('hidden', 64)} x {agent.get('layers', 1)}")
+    config = agent_config(cfg.agent)  # the experiment's network: hidden, layers, layer_norm
+    network = QNetwork(network_features(cfg, env, setup), env.num_actions, config.hidden,
+                       config.layers, config.layer_norm)
+    print(f"network: {cfg.agent.get('encoding', 'one_hot')} encoding, "
+          f"{config.hidden} x {config.layers}")
     mask = env.action_mask
     target = torch.tensor(np.where(mask.numpy(), q_star, 0.0), dtype=torch.float32) * scale
     optimizer = torch.optim.Adam(network.parameters(), lr=1e-3)

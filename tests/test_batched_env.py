@@ -114,6 +114,8 @@ def test_a_share_of_starts_falls_on_the_focus_states(product):
         BatchedProductEnv(product, 4, focus_starts=[product.num_states], focus_share=0.5)
     with pytest.raises(ValueError, match="focus_share"):
         BatchedProductEnv(product, 4, focus_starts=focus, focus_share=1.5)
+    with pytest.raises(ValueError, match="needs focus_starts"):
+        BatchedProductEnv(product, 4, focus_share=0.5)
 
 
 def test_round_off_mass_never_falls_on_a_padding_slot():

@@ -73,6 +73,8 @@ class BatchedProductEnv:
             raise ValueError(f"need num_envs >= 1 and max_steps >= 1, got {num_envs}, {max_steps}")
         if not 0.0 <= focus_share <= 1.0:
             raise ValueError(f"focus_share must lie in [0, 1], got {focus_share}")
+        if focus_share > 0 and focus_starts is None:
+            raise ValueError(f"focus_share={focus_share} needs focus_starts")
         self.device = torch.device(device)
         self.num_envs, self.max_steps, self.random_start = num_envs, max_steps, random_start
         self.num_states, self.num_actions = product.num_states, product.num_actions
@@ -118,7 +120,7 @@ class BatchedProductEnv:
             startable = ~product.is_dummy
         self._starts = tensor(np.flatnonzero(startable), torch.int64)
         self._fixed_start = int(product.start)
-        self.focus_share = float(focus_share) if focus_starts is not None else 0.0
+        self.focus_share = float(focus_share)
         if self.focus_share > 0:
             focus = np.asarray(focus_starts, dtype=np.int64).reshape(-1)
             if focus.size == 0 or focus.min() < 0 or focus.max() >= self.num_states:
