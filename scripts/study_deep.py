@@ -60,6 +60,7 @@ from deepcsrl.configs import compose
 from deepcsrl.envs import BatchedProductEnv
 from deepcsrl.exact import certified_probability, solve_discounted
 from deepcsrl.exact import q_values as exact_q_values
+from deepcsrl.exact.diagnose import minimal_corrections
 from deepcsrl.exact.discounted import value_iteration
 from deepcsrl.experiment import build_setup, evaluated_states, grid_mean, grid_table
 from deepcsrl.games import CONTROLLER
@@ -313,12 +314,11 @@ def critical(run_dir: Path, checkpoint: str, target: str) -> None:
     for r in (1e-1, 3e-2, 1e-2, 3e-3, 1e-3):
         some = wrong[relative[wrong] >= r]
         print(f"  correcting the {len(some)} with relative gap >= {r:g}: {score(some):.4f}")
-    needed = list(wrong)  # drop the smallest gaps first while the optimum holds
-    for s in sorted(wrong, key=lambda s: relative[s]):
-        trial = [x for x in needed if x != s]
-        if score(trial) >= optimum - 1e-9:
-            needed = trial
-    print(f"  {len(needed)} corrections alone reach {optimum:.4f}:")
+    # drop the smallest gaps first while the optimum holds
+    needed, calls = minimal_corrections(sorted(wrong, key=lambda s: relative[s]),
+                                        lambda trial: score(trial) >= optimum - 1e-9)
+    print(f"  {len(needed)} corrections alone reach {optimum:.4f} ({calls} certifications "
+          f"to find them):")
     for s in needed:
         a, b = strategy[s], best[s]
         print(f"    {product.describe(s)}: plays {product.action_name(s, a)} (exact "

@@ -1,13 +1,15 @@
 """The diagnosis every evaluation reports: wrong controller states where plays from the start go
 (``wrong_states``) and where plays from any grid cell go (``grid_wrong_states``), counted against
-the exact discounted game's Q-values on the adversary case study."""
+the exact discounted game's Q-values on the adversary case study; and the minimal set of
+corrections ``study_deep.py critical`` reports."""
 
 import numpy as np
 import pytest
 
 from deepcsrl.configs import compose
+from deepcsrl.exact import certified_probability
 from deepcsrl.exact.certify import fix_strategy
-from deepcsrl.exact.diagnose import diagnose_strategy
+from deepcsrl.exact.diagnose import diagnose_strategy, minimal_corrections
 from deepcsrl.exact.mdp import MDP, reachable_from
 from deepcsrl.experiment import build_setup, optimum
 from deepcsrl.games.game import CONTROLLER
@@ -61,3 +63,45 @@ def test_a_wrong_action_off_the_start_plays_counts_only_for_the_grid(adversary):
     record = Record()
     record.add(result)
     assert record.history[0]["grid_wrong_states"] == 1 and record.history[0]["wrong_states"] == 0
+
+
+def test_minimal_corrections_keeps_exactly_what_is_needed_in_few_calls():
+    rng = np.random.default_rng(3)
+    candidates = list(rng.permutation(5000))
+    required = set(candidates[i] for i in (10, 2000, 4999))
+    kept, calls = minimal_corrections(candidates, lambda trial: required <= set(trial))
+    assert set(kept) == required
+    assert calls <= 3 * 4 * int(np.log2(5000)) + 20  # one at a time: 5,000
+    # "any two of these four": the last two in the candidates' order are kept
+    group = [candidates[i] for i in (5, 6, 700, 800)]
+    kept, _ = minimal_corrections(candidates, lambda trial: len(set(group) & set(trial)) >= 2)
+    assert kept == group[2:]
+
+
+def test_minimal_corrections_of_a_spoiled_strategy_still_certify_the_optimum(adversary):
+    """The exact optimal strategy with 20 reachable controller states spoiled: the corrections
+    kept restore the optimum at the start (and here each kept one is needed on its own)."""
+    evaluator, best = adversary
+    product = evaluator.product
+    rng = np.random.default_rng(0)
+    controller = np.flatnonzero(reached(product, best, [product.start])
+                                & (product.owner == CONTROLLER) & ~product.is_dummy)
+    spoiled = rng.choice(controller, 20, replace=False)
+    strategy = best.copy()
+    for s in spoiled:  # another available game action
+        others = [a for a in np.flatnonzero(product.action_mask[s, :product.num_game_actions])
+                  if a != best[s]]
+        strategy[s] = others[0] if others else best[s]
+
+    def at_start(corrected):
+        fixed = strategy.copy()
+        fixed[corrected] = best[corrected]
+        return certified_probability(product, fixed, sources=[product.start])[product.start]
+
+    optimum = at_start(spoiled)
+    assert at_start([]) < optimum - 1e-6  # the spoiling matters
+    kept, _ = minimal_corrections(list(spoiled), lambda trial: at_start(trial) >= optimum - 1e-9)
+    assert 0 < len(kept) < len(spoiled)
+    assert at_start(kept) >= optimum - 1e-9
+    for s in kept:
+        assert at_start([x for x in kept if x != s]) < optimum - 1e-9

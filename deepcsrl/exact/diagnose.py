@@ -4,6 +4,7 @@ tests; learners never see it."""
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,3 +43,33 @@ def diagnose_strategy(product: ProductGame, strategy: np.ndarray, exact_q: np.nd
     gap = best - exact_q[looked, strategy[looked]]
     wrong = gap > tolerance * np.maximum(np.abs(best), 1.0)
     return StrategyDiagnosis(int(wrong.sum()), float(gap[wrong].max(initial=0.0)), len(looked))
+
+
+def minimal_corrections(candidates: Sequence[int], enough: Callable[[list[int]], bool]
+                        ) -> tuple[list[int], int]:
+    """A subset of ``candidates`` that is still ``enough`` (e.g. whose correction still
+    certifies the optimum), found by dropping candidates in their order (put the least
+    important first) while ``enough`` holds — in runs that double after each success and halve
+    after each failure, so that it costs ``O(k log n)`` calls of ``enough`` when ``k`` of the
+    ``n`` candidates are kept, instead of ``n`` (at N = 10, thousands of certifications).
+
+    Every kept candidate failed to be dropped alone, given what was kept and what was not yet
+    tried at that moment (the guarantee of the one-at-a-time loop it replaces). ``enough`` must
+    hold for all of ``candidates``.
+
+    Returns:
+        ``(kept, calls)``: the kept candidates in their order, and how often ``enough`` ran.
+    """
+    kept: list[int] = []
+    pending = list(candidates)
+    run, calls = 1, 0
+    while pending:
+        calls += 1
+        if enough(kept + pending[run:]):  # drop the first ``run`` pending candidates
+            pending = pending[run:]
+            run *= 2
+        elif run > 1:
+            run //= 2
+        else:
+            kept.append(pending.pop(0))
+    return kept, calls
