@@ -40,6 +40,8 @@ what the strategy certifies when those with a relative exact gap ≥ r are corre
 r, and a minimal set of them whose correction alone reaches the optimum at the start (``--target
 grid``: the grid mean reached with all of them corrected), each with
 its exact and learned Q-values: whether a run fails for want of precision or of learning.
+Overrides after it apply on top of the run's (``exact.backend=native`` where Storm keeps
+giving up: at N = 10 each such certification first waits for Storm's 3 s limit).
 ``dead``: the share of env steps spent in dead states (:meth:`~deepcsrl.logic.RabinAutomaton.
 dead_states`: worth 0 whatever is played) by the exact optimal strategy of both players played
 ε-greedily from random starts (4,096 plays, 1,000-step episodes, the last 2,000 of 3,000 steps),
@@ -275,10 +277,10 @@ def noise(setup, product) -> None:
                   + "; ".join(results))
 
 
-def critical(run_dir: Path, checkpoint: str, target: str) -> None:
+def critical(run_dir: Path, checkpoint: str, target: str, extra: list[str]) -> None:
     overrides = [o for o in OmegaConf.load(run_dir / ".hydra" / "overrides.yaml")
                  if not o.startswith("hydra")]
-    cfg = compose(list(overrides))
+    cfg = compose([*overrides, *extra])  # extra: e.g. exact.backend=native
     setup = build_setup(cfg)
     product = build_product(setup.game, setup.automaton, setup.discounts)
     config = agent_config(cfg.agent)
@@ -298,7 +300,8 @@ def critical(run_dir: Path, checkpoint: str, target: str) -> None:
         at the start, or the grid mean (``target``)."""
         fixed = strategy.copy()
         fixed[corrected] = best[corrected]
-        certified = certified_probability(product, fixed, sources=sources)
+        certified = certified_probability(product, fixed, sources=sources,
+                                          backend=cfg.exact.backend)
         return (certified[product.start] if target == "start"
                 else grid_mean(grid_table(setup.grid, product, certified)))
 
@@ -359,7 +362,7 @@ def main() -> None:
     if args.study == "critical":
         if args.run is None:
             parser.error("critical needs --run DIR")
-        return critical(args.run, args.checkpoint, args.target)
+        return critical(args.run, args.checkpoint, args.target, args.overrides)
     cfg = compose([f"+exp={args.exp}", *args.overrides])
     setup = build_setup(cfg)
     product = build_product(setup.game, setup.automaton, setup.discounts)
