@@ -22,6 +22,7 @@ from deepcsrl.learn.networks import (
     grid_game_features,
     one_hot_game_features,
     product_features,
+    relative_grid_features,
 )
 from deepcsrl.learn.replay import Batch
 from deepcsrl.logic import translate
@@ -170,6 +171,21 @@ def test_grid_features_are_one_to_one_and_small():
         assert len(np.unique(features, axis=0)) == grid.game.num_states
         assert (features.max(axis=0) + 1).sum() < grid.game.num_states
     assert one_hot_game_features(4).tolist() == [[0], [1], [2], [3]]
+
+
+def test_relative_grid_features_add_the_adversarys_offsets_from_the_robot():
+    grid = adversary_game(load_map("adversary"), (0, 3), (4, 1))
+    features = relative_grid_features(grid.robot_cell, grid.adversary_cell)  # [S, 7]
+    assert (features[:, :5] == grid_game_features(grid.robot_cell, grid.adversary_cell)).all()
+    offsets = features[:, 5:] - features[:, 5:].min(axis=0)  # the shift is the same everywhere
+    shifted = grid.adversary_cell - grid.robot_cell
+    assert (offsets == shifted - shifted.min(axis=0)).all()
+    assert features.min() >= 0 and features[:, 5:].max() <= 9  # 2 * 5 - 1 offsets per axis
+    # the same relative position in different cells shares the feature values
+    together = (grid.adversary_cell == grid.robot_cell).all(axis=1)
+    assert len(np.unique(features[together, 5:], axis=0)) == 1
+    alone = robust_game(load_map("robust"))  # no adversary: a constant 0
+    assert (relative_grid_features(alone.robot_cell, alone.adversary_cell)[:, 5:] == 0).all()
 
 
 def test_network_sums_one_embedding_per_feature():

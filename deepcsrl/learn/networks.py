@@ -1,7 +1,8 @@
 """Q-networks over product states, and the categorical features they read.
 
 A product state is described by categorical features: the game state's features (its index, or
-for grid games one feature per coordinate of each agent), the DRA state and the copy. The network
+for grid games one feature per coordinate of each agent, optionally with the adversary's
+offsets from the robot), the DRA state and the copy. The network
 sums one learned embedding per feature, which is exactly a linear layer on the concatenated
 one-hot vectors without materialising them, and maps the sum through an MLP to one Q-value per
 action of A*.
@@ -34,6 +35,18 @@ def grid_game_features(robot_cell: np.ndarray, adversary_cell: np.ndarray) -> np
     first = np.searchsorted(group[order], group[order])  # where each state's group starts
     rank[order] = np.arange(len(group)) - first
     return np.concatenate([cells, rank[:, None]], axis=1)
+
+
+def relative_grid_features(robot_cell: np.ndarray, adversary_cell: np.ndarray) -> np.ndarray:
+    """:func:`grid_game_features` plus the adversary's row and column offsets from the robot
+    (``adversary − robot``, shifted to be non-negative; 0 where there is no adversary), so that
+    the network reads how far the hunter is directly instead of composing it from four absolute
+    coordinates. ``int64 [S, 7]``."""
+    present = (adversary_cell >= 0).all(axis=1, keepdims=True)  # [S, 1]
+    span = np.maximum(robot_cell.max(axis=0), adversary_cell.max(axis=0)) + 1  # [2] rows, cols
+    offset = adversary_cell - robot_cell + span  # in [1, 2·span − 1]
+    relative = np.where(present, offset, 0).astype(np.int64)  # [S, 2]
+    return np.concatenate([grid_game_features(robot_cell, adversary_cell), relative], axis=1)
 
 
 def product_features(env: BatchedProductEnv, game_features: np.ndarray) -> torch.Tensor:

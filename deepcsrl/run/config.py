@@ -21,6 +21,7 @@ from deepcsrl.learn.networks import (
     one_hot_game_features,
     product_features,
     product_state_features,
+    relative_grid_features,
 )
 from deepcsrl.learn.tabular import TabularConfig, TabularLearner
 from deepcsrl.options import build_config, check_range, check_ranges, coerce
@@ -29,7 +30,7 @@ from deepcsrl.run.checkpoints import check_run_dir
 
 log = logging.getLogger("deepcsrl.training")
 
-ENCODINGS = ("one_hot", "grid", "product")
+ENCODINGS = ("one_hot", "grid", "grid_relative", "product")
 OPTIMUM_CHOICES = ("solve", "skip")
 
 
@@ -97,9 +98,10 @@ def network_features(cfg: DictConfig, env: BatchedProductEnv, setup: Setup) -> t
     encoding = cfg.agent.get("encoding", "one_hot")  # checked by agent_config
     if encoding == "product":
         return product_state_features(env)
-    return product_features(env, grid_game_features(
-        setup.grid.robot_cell, setup.grid.adversary_cell) if encoding == "grid"
-        else one_hot_game_features(setup.game.num_states))
+    if encoding in ("grid", "grid_relative"):
+        factored = grid_game_features if encoding == "grid" else relative_grid_features
+        return product_features(env, factored(setup.grid.robot_cell, setup.grid.adversary_cell))
+    return product_features(env, one_hot_game_features(setup.game.num_states))
 
 
 def new_learner(cfg: DictConfig, config, env: BatchedProductEnv, setup: Setup):
