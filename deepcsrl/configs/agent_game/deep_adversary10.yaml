@@ -13,7 +13,9 @@
 # the run (inherited, learning_rate_decay 0.25) seed 0 ended at 0.335 / 0.153 (0.93x / 0.80x;
 # 0.36 / 0.173 at 1.0e8, before the decay) and seed 1 at 0.36 / 0.156 (1.0x / 0.82x): the worse
 # seed's grid mean up from 0.57x, seed 0's down. The bar (0.99x at the start, 0.9x on the grid)
-# is not met.
+# is not met. Session 25 (docs/findings.md): ending at 1e8 steps, a step size of 2e-3, and the
+# adversary's offsets as features (encoding: grid_relative) all peaked near 1e8 steps and ended
+# lower (best final 0.962x / 0.879x, seed 0); none is kept.
 defaults:
   - deep_adversary
   - _self_
