@@ -69,7 +69,7 @@ def test_per_game_agent_settings_name_real_fields():
 
 
 def test_per_game_agent_settings_apply_to_their_agent_and_game_only():
-    assert compose(["+exp=adversary10"]).agent.encoding == "grid"
+    assert compose(["+exp=adversary10"]).agent.encoding == "grid_relative"
     assert compose(["+exp=adversary10", "agent.encoding=one_hot"]).agent.encoding == "one_hot"
     assert compose(["+exp=adversary"]).agent.encoding == "one_hot"
     assert "encoding" not in compose(["+exp=adversary10", "agent=tabular"]).agent
@@ -84,12 +84,13 @@ def test_per_game_agent_settings_apply_to_their_agent_and_game_only():
     assert adversary.learning_rate_decay == 0.25 and robust.learning_rate_decay == 1.0
     assert compose(["+exp=adversary", "agent.n_step=32"]).agent.n_step == 32
     assert compose(["+exp=adversary10", "agent=tabular"]).agent.restart_dead is True
-    # N = 10: adversary's deep recipe, with the grid encoding, a shorter schedule, and
-    # adversary's faster discounts
+    # N = 10: adversary's deep recipe, with the grid encoding and the adversary's offsets, a
+    # shorter schedule whose exploration falls over 8e7 steps, and adversary's faster discounts
     adversary10 = compose(["+exp=adversary10"])
-    assert adversary10.agent.encoding == "grid" and adversary10.agent.total_steps == 160_000_000
-    assert {**adversary10.agent, "encoding": "one_hot", "total_steps": adversary.total_steps} \
-        == {**adversary}
+    assert adversary10.agent.encoding == "grid_relative"
+    assert adversary10.agent.total_steps == 100_000_000
+    assert {**adversary10.agent, "encoding": "one_hot", "total_steps": adversary.total_steps,
+            "exploration_fraction": adversary.exploration_fraction} == {**adversary}
     assert adversary10.discounts == compose(["+exp=adversary"]).discounts
     # ... for deep only: tabular keeps the paper's discounts there, and the command line wins
     assert compose(["+exp=adversary10", "agent=tabular"]).discounts.gamma_b == 0.9999

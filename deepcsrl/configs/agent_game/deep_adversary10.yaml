@@ -14,15 +14,18 @@
 # 0.36 / 0.173 at 1.0e8, before the decay) and seed 1 at 0.36 / 0.156 (1.0x / 0.82x): the worse
 # seed's grid mean up from 0.57x, seed 0's down. The bar (0.99x at the start, 0.9x on the grid)
 # is not met. Session 25 (docs/findings.md): ending at 1e8 steps, a step size of 2e-3, and the
-# adversary's offsets as features (encoding: grid_relative) all peaked near 1e8 steps and ended
-# lower (best final 0.962x / 0.879x, seed 0); none is kept.
+# adversary's offsets as features (encoding: grid_relative) each alone peaked near 1e8 steps and
+# ended lower; both together (the schedule ended at 1e8 steps with eps's course unchanged, the
+# step size annealed from 7.5e7) ended seed 0 at 0.36 / 0.1739 (1.0x / 0.910x: the bar met) and
+# seed 1 at 0.3475 / 0.1706 (0.965x / 0.893x), ~20 minutes each two at a time: the default now.
 defaults:
   - deep_adversary
   - _self_
 
 agent:
-  encoding: grid  # agent.encoding=one_hot to compare
-  total_steps: 160_000_000
+  encoding: grid_relative  # agent.encoding=grid (session 14-24's) or one_hot to compare
+  total_steps: 100_000_000
+  exploration_fraction: 0.8  # eps falls over 8e7 steps, as on the 1.6e8-step schedule before
 
 # Deep learns with adversary's faster discounts (exp/adversary.yaml), as the recipe does at N = 5:
 # their discounted-optimal strategy is optimal at the start, and its grid mean is 0.9966x the
