@@ -313,6 +313,7 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
     inside = _closer_strategy(staying, target)
     target = sure
     zero = ~can_reach(mdp, target)
+    undecided = ~target & ~zero
     strategy = np.where(sure, inside, _closer_strategy(mdp, target))
     values, solved = None, None  # solved: (strategy, values) of the last evaluation that worked
     for _ in range(max_iterations):
@@ -328,10 +329,10 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
             (strategy, values), tolerance = solved, coarse_tolerance
         q = action_values(mdp, values)
         current = q[np.arange(mdp.num_states), strategy]
-        better = (q.max(axis=1) > current + tolerance) & ~target & ~zero
+        better = (q.max(axis=1) > current + tolerance) & undecided
         if not better.any():
             if verify_upper_bound(mdp, target, zero, values) is None:
-                rise = np.where(~target & ~zero, q.max(axis=1) - values, 0.0)
+                rise = np.where(undecided, q.max(axis=1) - values, 0.0)
                 raise SolverError(
                     f"max_reachability: policy iteration stopped at values that could not be "
                     f"proven within {VERIFY_MARGIN:.0e} of the maximum (switches on gains above "

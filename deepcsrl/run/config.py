@@ -30,7 +30,9 @@ from deepcsrl.run.checkpoints import check_run_dir
 
 log = logging.getLogger("deepcsrl.training")
 
-ENCODINGS = ("one_hot", "grid", "grid_relative", "product")
+GRID_ENCODINGS = {"grid": grid_game_features, "grid_relative": relative_grid_features}
+"""Encodings whose game features are read from the agents' cells."""
+ENCODINGS = ("one_hot", *GRID_ENCODINGS, "product")
 OPTIMUM_CHOICES = ("solve", "skip")
 
 
@@ -98,8 +100,8 @@ def network_features(cfg: DictConfig, env: BatchedProductEnv, setup: Setup) -> t
     encoding = cfg.agent.get("encoding", "one_hot")  # checked by agent_config
     if encoding == "product":
         return product_state_features(env)
-    if encoding in ("grid", "grid_relative"):
-        factored = grid_game_features if encoding == "grid" else relative_grid_features
+    factored = GRID_ENCODINGS.get(encoding)
+    if factored is not None:
         return product_features(env, factored(setup.grid.robot_cell, setup.grid.adversary_cell))
     return product_features(env, one_hot_game_features(setup.game.num_states))
 
