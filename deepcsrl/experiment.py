@@ -217,7 +217,8 @@ def optimum(cfg: DictConfig, setup: Setup) -> OptimumBounds:
     def report(attempt) -> None:
         done.append(attempt)  # one bar step (or log line) per discount setting
         progress.update(len(done), discounts=attempt.discounts.as_tuple(),
-                        seconds=f"{attempt.seconds:.1f}", bounds_gap=f"{attempt.gap:.2e}")
+                        seconds=f"{attempt.seconds:.1f}", bounds_gap=f"{attempt.gap:.2e}",
+                        upper_bound=attempt.upper_by)
 
     try:
         bounds = optimum_bounds(setup.game, setup.automaton, schedule,

@@ -4,6 +4,7 @@
     python scripts/bench_exact.py --sizes 10 25   # other family sizes (25: above a million states)
     python scripts/bench_exact.py --backend native   # maximal reachability without Storm
     python scripts/bench_exact.py --compare-lookahead 1 10 --sizes 10 20  # strategy iteration only
+    python scripts/bench_exact.py --check-upper --sizes 6 7 8 10   # every setting's best response
 
 Prints, per case: game/product sizes, seconds to build the product, to solve the discounted game
 and certify the bounds (all discount attempts), the optimum at the start, the largest bound gap,
@@ -11,7 +12,11 @@ the peak resident memory so far, and the time as a ratio to the robust case run 
 process. ``--backend`` is ``exact.backend`` (default auto: Storm when stormpy is installed).
 ``--compare-lookahead H1 H2 ...`` times only the discounted game's strategy iteration at the
 paper's discounts with each look-ahead (``solve_discounted(lookahead=H)``), as a ratio to the
-first, and checks that the values agree. Not a test: the figures depend on the machine.
+first, and checks that the values agree. ``--check-upper`` also solves the best response of
+every discount setting (what ``optimum_bounds`` did before session 26, where it now solves only
+the last setting's, or none where a few backups prove the lower bound) and prints how far the
+upper bound from all of them lies below the one given, and their seconds as a ratio to the
+solve's. Not a test: the figures depend on the machine.
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ import time
 
 import numpy as np
 
-from deepcsrl.exact import optimum_bounds, solve_discounted
+from deepcsrl.exact import optimum_bounds, solve_discounted, upper_bound_from_environment
 from deepcsrl.exact.mdp import BACKENDS
 from deepcsrl.games import adversary_family_map, adversary_game, load_map, robust_game
 from deepcsrl.logic import translate
@@ -51,6 +56,8 @@ def main() -> None:
                         help="how maximal reachability is solved (exact.backend)")
     parser.add_argument("--compare-lookahead", type=int, nargs="+", metavar="H",
                         help="time strategy iteration alone with each look-ahead instead")
+    parser.add_argument("--check-upper", action="store_true",
+                        help="also solve every discount setting's best response and compare")
     args = parser.parse_args()
     if args.compare_lookahead:
         compare_lookahead(args.sizes, args.compare_lookahead)
@@ -76,8 +83,24 @@ def main() -> None:
         for attempt in bounds.attempts:
             print(f"{'':<16}   discounts {attempt.discounts.as_tuple()}: "
                   f"{attempt.solution.iterations} linear solves, {attempt.seconds:.2f} s, "
-                  f"gap {attempt.gap:.1e}", flush=True)
+                  f"gap {attempt.gap:.1e}, upper bound: {attempt.upper_by}", flush=True)
+        if args.check_upper:
+            check_upper(grid.game, automaton, bounds, solved)
         del product, bounds
+
+
+def check_upper(game, automaton, bounds, solved: float) -> None:
+    """Every attempt's best response solved and combined, against the bounds' upper bound."""
+    started = time.perf_counter()
+    every = np.full(bounds.product.num_states, np.inf)
+    for attempt in bounds.attempts:
+        product = build_product(game, automaton, attempt.discounts)
+        every = np.fmin(every, upper_bound_from_environment(product, attempt.solution.strategy))
+    seconds = time.perf_counter() - started
+    real = ~bounds.product.is_dummy
+    below = float(np.max(bounds.upper[real] - every[real]))
+    print(f"{'':<16}   every setting's best response: at most {below:.1e} below the upper bound "
+          f"given ({seconds:.2f} s, {seconds / solved:.2f}x the solve)", flush=True)
 
 
 def compare_lookahead(sizes, lookaheads) -> None:

@@ -52,29 +52,26 @@ def test_a_failed_certification_is_marked_and_the_run_goes_on(tmp_path, monkeypa
 
 
 def test_a_bound_the_solver_cannot_compute_becomes_the_trivial_one(monkeypatch, caplog):
-    """The optimum's bounds survive a solver failure too: the attempt's upper bound is 1 (still
-    sound) and logged, its lower bound is the certified one, and a later attempt tightens."""
+    """The optimum's bounds survive a solver failure too: a best response that cannot be solved
+    leaves the upper bound at 1 (still sound), logged and marked ``failed``, with the lower
+    bound the certified one; the run's other settings are unaffected."""
     import deepcsrl.exact.certify as certify_module
     from deepcsrl.exact import optimum_bounds
     from deepcsrl.experiment import build_setup
 
     setup = build_setup(compose(["+exp=adversary"]))
-    real = certify_module.upper_bound_from_environment
-    attempts = []
 
-    def first_fails(product, strategy, backend="native"):
-        attempts.append(product.discounts)
-        if len(attempts) == 1:
-            raise SolverError("values could not be proven (simulated)")
-        return real(product, strategy, backend)
+    def fails(product, strategy, backend="native"):
+        raise SolverError("values could not be proven (simulated)")
 
-    monkeypatch.setattr(certify_module, "upper_bound_from_environment", first_fails)
+    monkeypatch.setattr(certify_module, "best_response_probability", fails)
     with caplog.at_level(logging.WARNING):
-        bounds = optimum_bounds(setup.game, setup.automaton)
-    first = bounds.attempts[0]
+        # the experiment's discounts alone: their lower bound is not the optimum everywhere,
+        # so the best response must be solved
+        bounds = optimum_bounds(setup.game, setup.automaton, [setup.discounts])
+    (attempt,) = bounds.attempts
     real_states = ~bounds.product.is_dummy
-    assert (first.upper[real_states] == 1.0).all() and first.gap > 0.5
-    assert "the upper bound at" in caplog.text and "trivial bound 1" in caplog.text
-    assert len(bounds.attempts) == 2 and bounds.exact  # the second attempt closed the gap
+    assert attempt.upper_by == "failed" and (attempt.upper[real_states] == 1.0).all()
+    assert "the upper bound at" in caplog.text and "trivial bound" in caplog.text
     lower, upper = bounds.at(bounds.product.start)
-    assert abs(lower - 0.2) < 1e-9 and abs(upper - 0.2) < 1e-9
+    assert abs(lower - 0.2) < 1e-9 and upper == 1.0

@@ -56,6 +56,7 @@ def test_save_and_load_give_the_same_bounds(tmp_path, bounds):
     assert len(loaded.attempts) == len(bounds.attempts)
     for mine, theirs in zip(loaded.attempts, bounds.attempts):
         assert mine.discounts == theirs.discounts and mine.seconds == theirs.seconds
+        assert mine.upper_by == theirs.upper_by
         np.testing.assert_array_equal(mine.solution.strategy, theirs.solution.strategy)
         np.testing.assert_array_equal(mine.solution.q_values, theirs.solution.q_values)
         assert mine.solution.iterations == theirs.solution.iterations

@@ -14,6 +14,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from deepcsrl.configs import CONFIG_MODULE
+from deepcsrl.exact.certify import UPPER_BY
 from deepcsrl.experiment import (
     build_setup,
     configured_discounts_check,
@@ -59,7 +60,8 @@ def solve(cfg: DictConfig, out_dir: str | Path) -> dict:
         "seconds_build": built - started,
         "discounts": dict(zip(("gamma_c", "gamma_b", "gamma"), setup.discounts.as_tuple())),
         "attempts": [
-            {"discounts": list(a.discounts.as_tuple()), "gap": a.gap, "seconds": a.seconds,
+            {"discounts": list(a.discounts.as_tuple()), "gap": a.gap, "upper_by": a.upper_by,
+             "seconds": a.seconds,
              "linear_solves": a.solution.iterations, "residual": a.solution.residual,
              "start_discounted_value": float(a.solution.values[start]),
              "start_certified": float(a.lower[start])}
@@ -109,7 +111,8 @@ def describe_solution(summary: dict) -> str:
     for a in s["attempts"]:
         lines.append(f"discounts    (γ_C, γ_B, γ) = {tuple(a['discounts'])}: "
                      f"{a['linear_solves']} linear solves, {a['seconds']:.2f} s, "
-                     f"bounds gap {a['gap']:.2e}, start value {a['start_discounted_value']:.6f}, "
+                     f"bounds gap {a['gap']:.2e} (upper: {UPPER_BY[a['upper_by']]}), "
+                     f"start value {a['start_discounted_value']:.6f}, "
                      f"certified {a['start_certified']:.6f}")
     st = s["start"]
     lines.append(f"start        {st['state']}")

@@ -27,7 +27,7 @@ from deepcsrl.product import Discounts, ProductGame
 
 log = logging.getLogger(__name__)
 
-CACHE_FORMAT = 1
+CACHE_FORMAT = 2  # 2: attempts record how their upper bound was found (upper_by)
 """Part of every key: bump it when the solver can give different bounds for the same inputs."""
 
 _SOLUTION_FIELDS = ("values", "q_values", "strategy", "iterations", "residual", "seconds")
@@ -70,6 +70,7 @@ def save_bounds(path: str | Path, bounds: OptimumBounds) -> Path:
         arrays[f"{i}.discounts"] = np.array(attempt.discounts.as_tuple())
         arrays[f"{i}.lower"], arrays[f"{i}.upper"] = attempt.lower, attempt.upper
         arrays[f"{i}.seconds"] = np.array(attempt.seconds)
+        arrays[f"{i}.upper_by"] = np.array(attempt.upper_by)
         for name in _SOLUTION_FIELDS:
             arrays[f"{i}.solution.{name}"] = np.asarray(getattr(attempt.solution, name))
 
@@ -91,7 +92,8 @@ def load_bounds(path: str | Path, product: ProductGame) -> OptimumBounds:
                 name: value.item() if value.ndim == 0 else value for name, value in fields.items()})
             attempts.append(BoundsAttempt(Discounts(*saved[f"{i}.discounts"].tolist()), solution,
                                           saved[f"{i}.lower"], saved[f"{i}.upper"],
-                                          float(saved[f"{i}.seconds"])))
+                                          float(saved[f"{i}.seconds"]),
+                                          str(saved[f"{i}.upper_by"])))
         certified_by = saved["certified_by"].tolist()
         bounds = OptimumBounds(product, saved["lower"], saved["upper"], attempts,
                                Discounts(*certified_by) if certified_by else None, str(path))

@@ -39,10 +39,12 @@ from deepcsrl.errors import DeepCSRLError, SolverError
 from deepcsrl.exact.discounted import DiscountedSolution, solve_discounted
 from deepcsrl.exact.mdp import (
     MDP,
+    can_reach,
     end_components,
     max_reachability_values,
     reachable_from,
     restrict,
+    verify_upper_bound,
 )
 from deepcsrl.games.game import CONTROLLER, ENVIRONMENT, StochasticGame
 from deepcsrl.logic.automaton import RabinAutomaton
@@ -56,6 +58,15 @@ EXACT_TOLERANCE = 1e-9
 TIGHTER_DISCOUNTS = ((0.99, 0.9999, 0.999999), (0.999, 0.999999, 0.999999999))
 """Discounts tried in turn by :func:`optimum_bounds`: the paper's ``(1-ε, 1-ε², 1-ε³)`` with
 ``ε = 10⁻²``, then ``ε = 10⁻³`` (tighter makes the linear solves too ill-conditioned)."""
+
+PROOF_MARGIN = 1e-12
+"""How far above a lower bound :func:`proven_best_response_bound` first tries to prove the best
+response: solvers' values are this close, so bounds that meet stay as tight as solved ones."""
+
+PROBE_SWEEPS = 10
+"""Backups :func:`proven_best_response_bound` tries before it gives up: enough for round-off at
+a guess that is the optimum, and cheap where the guess is plainly below it (the usual case at
+all but the last discount setting of a large product)."""
 
 
 def streett_winning_components(mdp: MDP, c_sets: np.ndarray, b_sets: np.ndarray) -> np.ndarray:
@@ -229,6 +240,17 @@ def certified_probability(product: ProductGame, strategy: np.ndarray,
     return certified
 
 
+def _best_response_mdp(product: ProductGame, strategy: np.ndarray) -> tuple[MDP, np.ndarray]:
+    """The controller's MDP against a fixed environment strategy (no copy switches) and the
+    states of its winning end components, ``bool [P]``: its best response reaches them."""
+    strategy = _check_strategy(product, strategy, ENVIRONMENT)
+    no_switches = product.action_mask.copy()
+    no_switches[:, product.num_game_actions:] &= product.is_dummy[:, None]
+    mask = fix_strategy(product, strategy, ENVIRONMENT, no_switches)
+    mdp = MDP(product.successors, product.probabilities, mask)
+    return mdp, rabin_winning_components(mdp, product.fin, product.inf)
+
+
 def best_response_probability(product: ProductGame, strategy: np.ndarray,
                               backend: str = "native") -> np.ndarray:
     """Best probability of satisfying the formula against a fixed environment strategy.
@@ -237,24 +259,50 @@ def best_response_probability(product: ProductGame, strategy: np.ndarray,
     environment strategy ``strategy(·, ·, c)``: a strategy of the original game with the DRA state
     as memory. Returns ``float64 [P]`` (``nan`` at dummy states).
     """
-    strategy = _check_strategy(product, strategy, ENVIRONMENT)
-    no_switches = product.action_mask.copy()
-    no_switches[:, product.num_game_actions:] &= product.is_dummy[:, None]
-    mask = fix_strategy(product, strategy, ENVIRONMENT, no_switches)
-    mdp = MDP(product.successors, product.probabilities, mask)
-    target = rabin_winning_components(mdp, product.fin, product.inf)
+    mdp, target = _best_response_mdp(product, strategy)
     values = max_reachability_values(mdp, target, backend)
     return np.where(product.is_dummy, np.nan, values)
 
 
+def proven_best_response_bound(product: ProductGame, strategy: np.ndarray, lower: np.ndarray,
+                               margins: Sequence[float] = (PROOF_MARGIN,)) -> np.ndarray | None:
+    """A proof that the best response to ``strategy`` is nowhere above ``lower + margin``, for
+    the first of ``margins`` that can be proven, without solving for it: ``float64 [P]`` (``nan``
+    at dummy states), the proven bound, or None where no margin passes — ``lower`` is below the
+    best response by more somewhere, or too close to it for a few backups to show
+    (:func:`~deepcsrl.exact.mdp.verify_upper_bound`).
+
+    ``lower`` is ``float64 [P]`` with ``nan`` at dummies, typically a lower bound on the optimum:
+    where it passes, the bounds meet at every state for the price of a few Bellman backups.
+    """
+    mdp, target = _best_response_mdp(product, strategy)
+    zero = ~can_reach(mdp, target)
+    # dummies are unreachable without switches: 1 there is sound and constrains nothing
+    values = np.where(product.is_dummy, 1.0, lower)
+    for margin in margins:
+        proven = verify_upper_bound(mdp, target, zero, values, margin, sweeps=PROBE_SWEEPS)
+        if proven is not None:
+            return np.where(product.is_dummy, np.nan, proven)
+    return None
+
+
 def upper_bound_from_environment(product: ProductGame, strategy: np.ndarray,
-                                 backend: str = "native") -> np.ndarray:
+                                 backend: str = "native", lower: np.ndarray | None = None,
+                                 margins: Sequence[float] = (PROOF_MARGIN,)) -> np.ndarray | None:
     """Upper bound on the optimum at every real product state ``(s, q, i)``: the smallest best
     response over the copies' environment strategies at ``(s, q)``. ``nan`` at dummies.
 
     Native by default, like :func:`best_response_probability`: Storm's value iteration converges
-    slowly on the controller's best-response MDPs (N = 20: over 15 minutes, native ~4)."""
-    response = best_response_probability(product, strategy, backend)
+    slowly on the controller's best-response MDPs (N = 20: over 15 minutes, native ~4). Given
+    ``lower`` (``float64 [P]``) the best response is not solved, only proven nowhere above
+    ``lower`` plus one of ``margins`` (:func:`proven_best_response_bound`): None where that
+    fails."""
+    if lower is None:
+        response = best_response_probability(product, strategy, backend)
+    else:
+        response = proven_best_response_bound(product, strategy, lower, margins)
+        if response is None:
+            return None
     upper = np.full(product.num_states, np.inf)
     real = ~product.is_dummy
     s, q = product.game_state, product.dra_state
@@ -274,10 +322,21 @@ class BoundsAttempt:
     lower: np.ndarray
     upper: np.ndarray
     seconds: float
+    upper_by: str = "best response"
+    """How ``upper`` was found (:data:`UPPER_BY`)."""
 
     @property
     def gap(self) -> float:
         return float(np.nanmax(self.upper - self.lower))
+
+
+UPPER_BY = {
+    "proof": "the lower bound, proven by a few backups",
+    "best response": "the best response, solved",
+    "skipped": "1, left to the next discounts",
+    "failed": "1, the best response could not be solved",
+}
+"""What ``BoundsAttempt.upper_by`` may say."""
 
 
 @dataclass
@@ -314,16 +373,15 @@ class OptimumBounds:
         return float(self.lower[state]), float(self.upper[state])
 
 
-def _bound_or_trivial(bound: Callable[..., np.ndarray], product: ProductGame,
-                      strategy: np.ndarray, backend: str, trivial: float, what: str) -> np.ndarray:
-    """``bound(product, strategy, backend=backend)``, or ``trivial`` at every real state
-    (``nan`` at dummies) where the exact module cannot compute it (logged)."""
+def _bound_or_none(bound: Callable[..., np.ndarray], product: ProductGame,
+                   strategy: np.ndarray, backend: str, what: str) -> np.ndarray | None:
+    """``bound(product, strategy, backend=backend)``, or None where the exact module cannot
+    compute it (logged: the caller uses the trivial bound there)."""
     try:
         return bound(product, strategy, backend=backend)
     except SolverError as failure:
-        log.warning("%s could not be computed (%s); using the trivial bound %g there", what,
-                    failure, trivial)
-        return np.where(product.is_dummy, np.nan, trivial)
+        log.warning("%s could not be computed (%s); using the trivial bound there", what, failure)
+        return None
 
 
 def optimum_bounds(
@@ -340,7 +398,12 @@ def optimum_bounds(
     Each attempt solves the discounted game, certifies its controller strategy (lower bound) and
     answers its environment strategy with the controller's best response (upper bound). Bounds
     from all attempts are combined state by state. Stops at the first attempt whose own bounds
-    meet everywhere to ``tolerance``. ``on_attempt`` is called after each attempt (progress).
+    meet everywhere to ``tolerance``. The best response is solved only where it is needed
+    (``BoundsAttempt.upper_by``): first a few backups try to prove the lower bound an upper
+    bound too (then the bounds meet); where that fails, every attempt but the last leaves its
+    upper bound at 1, because the last one's best response gave the combined bound alone on
+    every product measured (and at N = 20 the first one's takes minutes to fail). ``on_attempt``
+    is called after each attempt (progress).
     ``backend`` solves the maximal reachability of the lower bound's certification
     (:data:`deepcsrl.exact.mdp.BACKENDS`); the upper bound's is solved natively unless
     ``backend="storm"``: Storm's value iteration converges slowly on the controller's
@@ -353,18 +416,32 @@ def optimum_bounds(
     upper_backend = "storm" if backend == "storm" else "native"
     schedule = [d if isinstance(d, Discounts) else Discounts(*d) for d in discount_schedule]
     result: OptimumBounds | None = None
-    for discounts in schedule:
+    for number, discounts in enumerate(schedule, 1):
         started = time.perf_counter()
         product = build_product(game, automaton, discounts, max_states=max_states)
+        trivial = np.where(product.is_dummy, np.nan, 1.0)
         # warm start: the previous discounts' strategies are usually nearly optimal here too
         solution = solve_discounted(product, initial_strategy=None if result is None
                                     else result.attempts[-1].solution.strategy)
-        lower = np.where(product.is_dummy, np.nan, _bound_or_trivial(
-            certified_probability, product, solution.strategy, backend, 0.0,
-            f"the lower bound at {discounts}"))
-        upper = _bound_or_trivial(upper_bound_from_environment, product, solution.strategy,
-                                  upper_backend, 1.0, f"the upper bound at {discounts}")
-        attempt = BoundsAttempt(discounts, solution, lower, upper, time.perf_counter() - started)
+        lower = _bound_or_none(certified_probability, product, solution.strategy, backend,
+                               f"the lower bound at {discounts}")
+        lower = np.where(product.is_dummy, np.nan, 0.0 if lower is None else lower)
+        # Where the lower bound is already the optimum, a few backups prove it: no solve.
+        upper, upper_by = upper_bound_from_environment(
+            product, solution.strategy, lower=lower,
+            margins=(PROOF_MARGIN, tolerance / 2)), "proof"
+        if upper is None and number < len(schedule):
+            # Measured (N = 5 to 10): the last setting's best response alone gives the combined
+            # upper bound to 1e-16; at N = 20 the first one's solve fails after minutes.
+            upper, upper_by = trivial, "skipped"
+            log.info("bounds at %s do not meet; the upper bound is left to the next discounts",
+                     discounts)
+        elif upper is None:
+            upper = _bound_or_none(upper_bound_from_environment, product, solution.strategy,
+                                   upper_backend, f"the upper bound at {discounts}")
+            upper, upper_by = (trivial, "failed") if upper is None else (upper, "best response")
+        attempt = BoundsAttempt(discounts, solution, lower, upper, time.perf_counter() - started,
+                                upper_by)
         if on_attempt is not None:
             on_attempt(attempt)
         if result is None:
