@@ -41,6 +41,31 @@ def test_the_maximum_is_proven_and_anything_lower_is_refused():
     assert verify_upper_bound(mdp, target, zero, np.array([0.0, 1.0, 0.0])) is None
 
 
+def two_gambles(edge):
+    """State 0 gambles on the target (1) against a sink (2): w.p. 1/2 by action a, 1/2 + edge
+    by action b. Both are one step away, so policy iteration starts from a."""
+    successors = np.array([[[1, 2], [1, 2]], [[1, 0], [0, 0]], [[2, 0], [0, 0]]])
+    probabilities = np.array([[[.5, .5], [.5 + edge, .5 - edge]], [[1, 0], [0, 0]],
+                              [[1, 0], [0, 0]]])
+    return MDP(successors, probabilities, probabilities.sum(axis=2) > 0), \
+        np.array([False, True, False])
+
+
+def test_values_provable_only_within_a_wider_margin_come_back_as_that_upper_bound(caplog):
+    """Policy iteration that ignores gains under its tolerance stops 5e-8 below the maximum:
+    1e-9 cannot be proven, 1e-7 can, and the proven upper bound is returned — never below the
+    maximum, so a certificate from it is never too high (logged)."""
+    mdp, target = two_gambles(5e-8)
+    with caplog.at_level("WARNING"):
+        values, _ = max_reachability(mdp, target, tolerance=1e-7)
+    assert 0.5 + 5e-8 <= values[0] <= 0.5 + 1e-7 + 1e-12
+    assert "proven within 1e-07 instead" in caplog.text
+    # beyond the widest margin it is still refused
+    mdp, target = two_gambles(5e-6)
+    with pytest.raises(SolverError, match="could not be proven"):
+        max_reachability(mdp, target, tolerance=1e-5)
+
+
 def random_mdp(rng, n=10, actions=3, successors=3):
     succ = rng.integers(0, n, size=(n, actions, successors))
     prob = rng.dirichlet(np.ones(successors), size=(n, actions))

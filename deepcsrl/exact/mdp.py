@@ -28,6 +28,15 @@ COARSE_TOLERANCE = 1e-9
 VERIFY_MARGIN = 1e-9
 """How far above the values :func:`max_reachability` returns it proves the maximum cannot be."""
 
+FALLBACK_MARGINS = (1e-8, 1e-7, 1e-6)
+"""Wider margins :func:`max_reachability` tries, in turn, where ``VERIFY_MARGIN`` cannot be
+proven; with one of them it returns the proven upper bound itself (within that margin of the
+maximum, and on the safe side of it for every caller: a certificate one minus an environment's
+maximum, an optimum's upper bound a controller's). Seen at N = 20 (session 26): a trained
+network's certification whose policy iteration stopped where one backup still raised 49,193
+values by up to 9.9e-13, under its 1e-12 switching tolerance, and 200 backups could not prove
+1e-9."""
+
 VERIFY_SWEEPS = 200
 """Bellman backups :func:`verify_upper_bound` tries before it gives up."""
 
@@ -298,7 +307,9 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
 
     The result is checked before it is returned: :func:`verify_upper_bound` proves the maximum
     at most ``VERIFY_MARGIN`` above the values everywhere (values attained by the strategy, so
-    never above the maximum), and a result it cannot prove raises instead of being returned.
+    never above the maximum). Where it cannot, the wider :data:`FALLBACK_MARGINS` are tried and
+    the first proven upper bound is returned instead (logged); a result none of them proves
+    raises instead of being returned.
 
     Returns:
         ``(values [n], strategy [n])``.
@@ -331,13 +342,21 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
         current = q[np.arange(mdp.num_states), strategy]
         better = (q.max(axis=1) > current + tolerance) & undecided
         if not better.any():
-            if verify_upper_bound(mdp, target, zero, values) is None:
-                rise = np.where(undecided, q.max(axis=1) - values, 0.0)
-                raise SolverError(
-                    f"max_reachability: policy iteration stopped at values that could not be "
-                    f"proven within {VERIFY_MARGIN:.0e} of the maximum (switches on gains above "
-                    f"{tolerance:.0e}; one backup still raises {int((rise > 0).sum())} values, "
-                    f"by up to {rise.max():.1e}); refusing them rather than certify too high")
-            return values, strategy
+            if verify_upper_bound(mdp, target, zero, values) is not None:
+                return values, strategy
+            rise = np.where(undecided, q.max(axis=1) - values, 0.0)
+            stopped = (f"policy iteration stopped at values that could not be proven within "
+                       f"{VERIFY_MARGIN:.0e} of the maximum (switches on gains above "
+                       f"{tolerance:.0e}; one backup still raises {int((rise > 0).sum())} values, "
+                       f"by up to {rise.max():.1e})")
+            for margin in FALLBACK_MARGINS:
+                upper = verify_upper_bound(mdp, target, zero, values, margin)
+                if upper is not None:
+                    log.warning("max_reachability: %s; proven within %.0e instead, and returning "
+                                "that upper bound", stopped, margin)
+                    return upper, strategy
+            raise SolverError(f"max_reachability: {stopped}, nor within "
+                              f"{FALLBACK_MARGINS[-1]:.0e}; refusing them rather than certify "
+                              f"too high")
         strategy = np.where(better, q.argmax(axis=1), strategy)
     raise SolverError("max_reachability: policy iteration did not converge")
