@@ -18,6 +18,10 @@
 # ended lower; both together (the schedule ended at 1e8 steps with eps's course unchanged, the
 # step size annealed from 7.5e7) ended seed 0 at 0.36 / 0.1739 (1.0x / 0.910x: the bar met) and
 # seed 1 at 0.3475 / 0.1706 (0.965x / 0.893x), ~20 minutes each two at a time: the default now.
+# Session 26: seed 2 ended at 0.36 / 0.1607 (1.0x / 0.841x); on seed 1, 12 gradient steps,
+# batches of 4096, eps_end 0.1 and gamma_b 0.995 all ended lower (docs/findings.md). Seed 1
+# misses the start by one state: robot (0, 8) with the adversary right below, where the wait
+# (N) is 10% better than E and the network ranks them 1e-4 apart.
 defaults:
   - deep_adversary
   - _self_
