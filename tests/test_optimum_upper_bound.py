@@ -8,6 +8,7 @@ from random_games import random_game
 
 import deepcsrl.exact.certify as certify_module
 from deepcsrl.configs import compose
+from deepcsrl.errors import SolverError
 from deepcsrl.exact import (
     best_response_probability,
     optimum_bounds,
@@ -104,3 +105,27 @@ def test_a_guess_below_the_best_response_is_never_proven():
         lowered = exact.copy()
         lowered[state] -= 1e-6
         assert proven_best_response_bound(product, strategy, lowered) is None
+
+
+def test_a_failed_last_best_response_falls_back_to_a_skipped_one(monkeypatch):
+    """Where the last setting's best response cannot be solved, an earlier skipped one is
+    solved instead (N = 25 needed it), so the upper bound is not left at 1."""
+    cfg = compose(["+exp=adversary"])
+    setup = build_setup(cfg)
+    real = certify_module.best_response_probability
+    calls = []
+
+    def first_fails(product, strategy, backend="native"):
+        calls.append(product.discounts)
+        if len(calls) == 1:
+            raise SolverError("values could not be proven (simulated)")
+        return real(product, strategy, backend)
+
+    monkeypatch.setattr(certify_module, "best_response_probability", first_fails)
+    # the same discounts twice: neither lower bound is the optimum everywhere (gap 0.012)
+    bounds = optimum_bounds(setup.game, setup.automaton, [setup.discounts] * 2)
+    first, last = bounds.attempts
+    assert (first.upper_by, last.upper_by) == ("best response", "failed") and len(calls) == 2
+    real_states = ~bounds.product.is_dummy
+    np.testing.assert_allclose(bounds.upper[real_states], first.upper[real_states])
+    assert bounds.upper[bounds.product.start] == pytest.approx(0.2, abs=1e-9)

@@ -384,6 +384,22 @@ def _bound_or_none(bound: Callable[..., np.ndarray], product: ProductGame,
         return None
 
 
+def _solve_skipped_best_responses(result: OptimumBounds, product: ProductGame,
+                                  backend: str) -> None:
+    """Where the last setting's best response could not be solved, solve the skipped ones',
+    latest first, until one is: at N = 25 (session 26) the last one's failed where the first
+    one's had given the bound. The product's states are the same at every setting."""
+    for attempt in reversed(result.attempts[:-1]):
+        if attempt.upper_by != "skipped":
+            continue
+        upper = _bound_or_none(upper_bound_from_environment, product, attempt.solution.strategy,
+                               backend, f"the upper bound at {attempt.discounts}")
+        if upper is not None:
+            attempt.upper, attempt.upper_by = upper, "best response"
+            result.upper = np.fmin(result.upper, upper)
+            return
+
+
 def optimum_bounds(
     game: StochasticGame,
     automaton: RabinAutomaton,
@@ -454,4 +470,6 @@ def optimum_bounds(
             result.certified_by = discounts
             break
     assert result is not None, "the discount schedule is empty"
+    if result.attempts[-1].upper_by == "failed":
+        _solve_skipped_best_responses(result, product, upper_backend)
     return result
