@@ -92,11 +92,9 @@ def test_per_game_agent_settings_apply_to_their_agent_and_game_only():
     assert {**adversary10.agent, "encoding": "one_hot", "total_steps": adversary.total_steps,
             "exploration_fraction": adversary.exploration_fraction} == {**adversary}
     assert adversary10.discounts == compose(["+exp=adversary"]).discounts
-    # N = 20: the N = 10 recipe, discounts included, on a schedule twice as long
+    # N = 20: the N = 10 recipe as it is, discounts included
     adversary20 = compose(["+exp=adversary20"])
-    assert {**adversary20.agent, "total_steps": adversary10.agent.total_steps,
-            "eval_every": adversary10.agent.eval_every} == {**adversary10.agent}
-    assert adversary20.agent.total_steps == 200_000_000
+    assert adversary20.agent == adversary10.agent
     assert adversary20.discounts == adversary10.discounts
     # ... for deep only: tabular keeps the paper's discounts there, and the command line wins
     assert compose(["+exp=adversary10", "agent=tabular"]).discounts.gamma_b == 0.9999
