@@ -85,17 +85,17 @@ def main() -> None:
                   f"{attempt.solution.iterations} linear solves, {attempt.seconds:.2f} s, "
                   f"gap {attempt.gap:.1e}, upper bound: {attempt.upper_by}", flush=True)
         if args.check_upper:
-            check_upper(grid.game, automaton, bounds, solved)
+            check_upper(bounds, solved)
         del product, bounds
 
 
-def check_upper(game, automaton, bounds, solved: float) -> None:
+def check_upper(bounds, solved: float) -> None:
     """Every attempt's best response solved and combined, against the bounds' upper bound."""
     started = time.perf_counter()
     every = np.full(bounds.product.num_states, np.inf)
-    for attempt in bounds.attempts:
-        product = build_product(game, automaton, attempt.discounts)
-        every = np.fmin(every, upper_bound_from_environment(product, attempt.solution.strategy))
+    for attempt in bounds.attempts:  # best responses do not depend on the discounts
+        every = np.fmin(every, upper_bound_from_environment(bounds.product,
+                                                            attempt.solution.strategy))
     seconds = time.perf_counter() - started
     real = ~bounds.product.is_dummy
     below = float(np.max(bounds.upper[real] - every[real]))

@@ -21,12 +21,12 @@ from deepcsrl.logic import translate
 from deepcsrl.product import build_product
 
 
-def every_best_response(game, automaton, bounds):
-    """The upper bound as it was before: every attempt's best response solved, combined."""
+def every_best_response(bounds):
+    """The upper bound as it was before: every attempt's best response solved, combined (the
+    product's states and moves are the same at every discount setting)."""
     upper = None
     for attempt in bounds.attempts:
-        product = build_product(game, automaton, attempt.discounts)
-        mine = upper_bound_from_environment(product, attempt.solution.strategy)
+        mine = upper_bound_from_environment(bounds.product, attempt.solution.strategy)
         upper = mine if upper is None else np.fmin(upper, mine)
     return upper
 
@@ -54,7 +54,7 @@ def test_bounds_that_meet_are_proven_without_a_solve(solves):
     assert bounds.exact and [a.upper_by for a in bounds.attempts] == ["proof"]
     assert solves == []
     assert bounds.at(bounds.product.start) == pytest.approx((1.0, 1.0), abs=1e-9)
-    solved = every_best_response(setup.game, setup.automaton, bounds)
+    solved = every_best_response(bounds)
     real = ~bounds.product.is_dummy
     np.testing.assert_allclose(bounds.upper[real], solved[real], atol=1e-9)
 
@@ -71,7 +71,7 @@ def test_only_the_last_setting_solves_a_best_response_and_nothing_is_lost(solves
     real = ~bounds.product.is_dummy
     assert (first.upper[real] == 1.0).all()  # sound, and says nothing
     assert bounds.exact and bounds.at(bounds.product.start) == pytest.approx((0.2, 0.2), abs=1e-9)
-    solved = every_best_response(setup.game, setup.automaton, bounds)
+    solved = every_best_response(bounds)
     np.testing.assert_allclose(bounds.upper[real], solved[real], atol=1e-12)
 
 
@@ -83,7 +83,7 @@ def test_random_games_give_the_bounds_of_solving_every_setting():
         game = random_game(rng)
         bounds = optimum_bounds(game, automaton, schedule)
         real = ~bounds.product.is_dummy
-        solved = every_best_response(game, automaton, bounds)
+        solved = every_best_response(bounds)
         np.testing.assert_allclose(bounds.upper[real], solved[real], atol=1e-9)
         assert (bounds.lower[real] <= bounds.upper[real] + 1e-9).all()
 

@@ -287,22 +287,26 @@ def proven_best_response_bound(product: ProductGame, strategy: np.ndarray, lower
 
 
 def upper_bound_from_environment(product: ProductGame, strategy: np.ndarray,
-                                 backend: str = "native", lower: np.ndarray | None = None,
-                                 margins: Sequence[float] = (PROOF_MARGIN,)) -> np.ndarray | None:
+                                 backend: str = "native") -> np.ndarray:
     """Upper bound on the optimum at every real product state ``(s, q, i)``: the smallest best
     response over the copies' environment strategies at ``(s, q)``. ``nan`` at dummies.
 
     Native by default, like :func:`best_response_probability`: Storm's value iteration converges
-    slowly on the controller's best-response MDPs (N = 20: over 15 minutes, native ~4). Given
-    ``lower`` (``float64 [P]``) the best response is not solved, only proven nowhere above
-    ``lower`` plus one of ``margins`` (:func:`proven_best_response_bound`): None where that
-    fails."""
-    if lower is None:
-        response = best_response_probability(product, strategy, backend)
-    else:
-        response = proven_best_response_bound(product, strategy, lower, margins)
-        if response is None:
-            return None
+    slowly on the controller's best-response MDPs (N = 20: over 15 minutes, native ~4)."""
+    return _smallest_over_copies(product, best_response_probability(product, strategy, backend))
+
+
+def proven_upper_bound(product: ProductGame, strategy: np.ndarray, lower: np.ndarray,
+                       margins: Sequence[float] = (PROOF_MARGIN,)) -> np.ndarray | None:
+    """:func:`upper_bound_from_environment` without solving the best response: proven nowhere
+    above ``lower`` plus one of ``margins`` (:func:`proven_best_response_bound`), or None."""
+    response = proven_best_response_bound(product, strategy, lower, margins)
+    return None if response is None else _smallest_over_copies(product, response)
+
+
+def _smallest_over_copies(product: ProductGame, response: np.ndarray) -> np.ndarray:
+    """``float64 [P]``: at each real ``(s, q, i)`` the smallest of ``response`` over the copies
+    of ``(s, q)``; ``nan`` at dummies."""
     upper = np.full(product.num_states, np.inf)
     real = ~product.is_dummy
     s, q = product.game_state, product.dra_state
@@ -443,9 +447,8 @@ def optimum_bounds(
                                f"the lower bound at {discounts}")
         lower = np.where(product.is_dummy, np.nan, 0.0 if lower is None else lower)
         # Where the lower bound is already the optimum, a few backups prove it: no solve.
-        upper, upper_by = upper_bound_from_environment(
-            product, solution.strategy, lower=lower,
-            margins=(PROOF_MARGIN, tolerance / 2)), "proof"
+        upper, upper_by = proven_upper_bound(product, solution.strategy, lower,
+                                             (PROOF_MARGIN, tolerance / 2)), "proof"
         if upper is None and number < len(schedule):
             # Measured (N = 5 to 10): the last setting's best response alone gives the combined
             # upper bound to 1e-16; at N = 20 the first one's solve fails after minutes.
