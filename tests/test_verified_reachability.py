@@ -52,18 +52,21 @@ def two_gambles(edge):
 
 
 def test_values_provable_only_within_a_wider_margin_come_back_as_that_upper_bound(caplog):
-    """Policy iteration that ignores gains under its tolerance stops 5e-8 below the maximum:
-    1e-9 cannot be proven, 1e-7 can, and the proven upper bound is returned — never below the
-    maximum, so a certificate from it is never too high (logged)."""
+    """Policy iteration that ignores gains under its tolerance (accurate or not) stops 5e-8 below
+    the maximum: 1e-9 cannot be proven, 1e-7 can, and the proven upper bound is returned — never
+    below the maximum, so a certificate from it is never too high (logged)."""
     mdp, target = two_gambles(5e-8)
     with caplog.at_level("WARNING"):
-        values, _ = max_reachability(mdp, target, tolerance=1e-7)
+        values, _ = max_reachability(mdp, target, tolerance=1e-7, accurate_tolerance=1e-7)
     assert 0.5 + 5e-8 <= values[0] <= 0.5 + 1e-7 + 1e-12
     assert "proven within 1e-07 instead" in caplog.text
     # beyond the widest margin it is still refused
     mdp, target = two_gambles(5e-6)
     with pytest.raises(SolverError, match="could not be proven"):
-        max_reachability(mdp, target, tolerance=1e-5)
+        max_reachability(mdp, target, tolerance=1e-5, accurate_tolerance=1e-5)
+    # with the default accurate tolerance the second phase takes the gain: the maximum itself
+    values, strategy = max_reachability(mdp, target, tolerance=1e-5)
+    assert strategy[0] == 1 and abs(values[0] - (0.5 + 5e-6)) < 1e-15
 
 
 def random_mdp(rng, n=10, actions=3, successors=3):
@@ -113,6 +116,7 @@ def test_values_short_of_the_maximum_are_refused_not_certified(monkeypatch):
     strict = max_reachability
     monkeypatch.setattr(exact_mdp, "almost_surely_reach", lambda mdp, target: target.copy())
     monkeypatch.setattr(exact_mdp, "max_reachability",
-                        lambda mdp, target: strict(mdp, target, tolerance=1e-9))
+                        lambda mdp, target: strict(mdp, target, tolerance=1e-9,
+                                                   accurate_tolerance=1e-9))
     with pytest.raises(SolverError, match="could not be proven"):
         certified_probability(product, strategy, sources=sources, backend="native")

@@ -192,6 +192,39 @@ def _mixed_controller_mdp(product: ProductGame, distribution: np.ndarray) -> MDP
     return MDP(successors, probabilities, fix_strategy(product, kept, CONTROLLER))
 
 
+def environment_objective(product: ProductGame, strategy: np.ndarray,
+                          sources: np.ndarray | None = None) -> tuple[MDP, np.ndarray, np.ndarray]:
+    """What the environment maximizes against a controller strategy (see
+    :func:`certified_probability` for ``strategy`` and ``sources``): the probability of reaching
+    ``target`` in ``mdp``, the product with the controller's choices fixed, restricted to the
+    ``keep`` states (``bool [P]``, all without ``sources``) and renumbered in order.
+
+    Returns:
+        ``(mdp, target [m], keep [P])``; ``target`` are the states of the environment's winning
+        end components (the Streett complement ``∀i: Inf(C_i) | Fin(B_i)`` of the formula).
+    """
+    controller = product.owner == CONTROLLER
+    if np.ndim(strategy) == 2:
+        distribution = check_distribution(product, strategy)
+        switches = (distribution[:, product.num_game_actions:] > 0).any(axis=1)
+        mdp = _mixed_controller_mdp(product, distribution)
+    else:
+        strategy = _check_strategy(product, strategy, CONTROLLER)
+        switches = product.is_epsilon(strategy)
+        mdp = MDP(product.successors, product.probabilities,
+                  fix_strategy(product, strategy, CONTROLLER))
+    steps = ~product.is_dummy & ~(controller & switches)
+    fin, inf = product.fin & steps[:, None], product.inf & steps[:, None]
+    if sources is None:
+        keep = np.ones(product.num_states, dtype=bool)
+    else:
+        start = np.zeros(product.num_states, dtype=bool)
+        start[np.asarray(sources, dtype=np.int64)] = True
+        keep = reachable_from(mdp, start)
+        mdp, fin, inf = restrict(mdp, keep), fin[keep], inf[keep]
+    return mdp, streett_winning_components(mdp, fin, inf), keep
+
+
 def certified_probability(product: ProductGame, strategy: np.ndarray,
                           sources: np.ndarray | None = None, backend: str = "auto") -> np.ndarray:
     """Worst-case probability of satisfying the formula under a controller strategy.
@@ -213,27 +246,7 @@ def certified_probability(product: ProductGame, strategy: np.ndarray,
         (with any memory) of the probability that the play satisfies the formula; ``nan`` at
         states not reachable from ``sources``.
     """
-    controller = product.owner == CONTROLLER
-    if np.ndim(strategy) == 2:
-        distribution = check_distribution(product, strategy)
-        switches = (distribution[:, product.num_game_actions:] > 0).any(axis=1)
-        mdp = _mixed_controller_mdp(product, distribution)
-    else:
-        strategy = _check_strategy(product, strategy, CONTROLLER)
-        switches = product.is_epsilon(strategy)
-        mdp = MDP(product.successors, product.probabilities,
-                  fix_strategy(product, strategy, CONTROLLER))
-    steps = ~product.is_dummy & ~(controller & switches)
-    fin, inf = product.fin & steps[:, None], product.inf & steps[:, None]
-    if sources is None:
-        keep = np.ones(product.num_states, dtype=bool)
-    else:
-        start = np.zeros(product.num_states, dtype=bool)
-        start[np.asarray(sources, dtype=np.int64)] = True
-        keep = reachable_from(mdp, start)
-        mdp, fin, inf = restrict(mdp, keep), fin[keep], inf[keep]
-    # the environment maximizes the Streett complement ∀i: Inf(C_i) | Fin(B_i)
-    target = streett_winning_components(mdp, fin, inf)
+    mdp, target, keep = environment_objective(product, strategy, sources)
     environment_wins = max_reachability_values(mdp, target, backend)
     certified = np.full(product.num_states, np.nan)
     certified[keep] = np.clip(1.0 - environment_wins, 0.0, 1.0)

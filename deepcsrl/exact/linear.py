@@ -13,9 +13,10 @@ from __future__ import annotations
 import logging
 
 import numpy as np
+from scipy.linalg import solve_triangular
 from scipy.sparse import csr_matrix, identity
 from scipy.sparse.csgraph import connected_components
-from scipy.sparse.linalg import bicgstab, spsolve
+from scipy.sparse.linalg import bicgstab, splu, spsolve
 
 from deepcsrl.errors import SolverError
 
@@ -38,6 +39,18 @@ RESTARTS_LARGE = 10
 
 LAST_RESORT_RESIDUAL = 1e-10
 """Accepted, with a warning, on systems too large for LU when nothing better is reached."""
+
+SLOW_EXIT_STEPS = 1e4
+"""Expected steps to leave a component above which :func:`solve_chain`'s accurate mode solves it
+by :func:`solve_absorbing`: LU's values there carry errors of about ``steps × 1e-16`` (9e-9 seen
+on a 1,984-state component at N = 20 whose plays stay up to 2·10^8 steps)."""
+
+ELIMINATION_UP_TO = 4_000
+"""Largest component :func:`solve_absorbing` is used on (dense: ``m² × 8`` bytes, ``m³/3``
+flops; ~2 s at 2,000 states)."""
+
+PANEL = 64
+"""Columns :func:`solve_absorbing` eliminates before one matrix product updates the rest."""
 
 
 def solve_block(matrix: csr_matrix, rhs: np.ndarray, guess: np.ndarray | None = None,
@@ -81,12 +94,94 @@ def solve_block(matrix: csr_matrix, rhs: np.ndarray, guess: np.ndarray | None = 
                        f"{best_residual:.1e}); too large for a direct solve")
 
 
-def solve_chain(chain: csr_matrix, reward: np.ndarray,
-                guess: np.ndarray | None = None) -> np.ndarray:
+def solve_absorbing(stay: np.ndarray, rhs: np.ndarray, leave: np.ndarray) -> np.ndarray:
+    """The solution of ``x = rhs + stay @ x`` by subtraction-free elimination (Grassmann, Taksar
+    & Heyman 1985; O'Cinneide 1993), accurate however long plays stay.
+
+    Plain LU computes the pivot ``1 - stay[k, k]`` after the updates as a difference, which
+    loses what the chain leaks when it leaks little, so its error grows with the expected time
+    to leave (the condition number). Here every pivot is the sum of what row ``k`` still has
+    going elsewhere, ``leave[k] + Σ_{j>k} stay[k, j]``, and every other operation multiplies or
+    adds non-negative numbers, so each computed value carries a relative error of a few
+    ``n × 1e-16`` whatever the conditioning. Right-looking and blocked: the rank-one updates of a
+    :data:`PANEL` of columns touch only that panel's rows and columns, and one matrix product
+    updates the rest.
+
+    Args:
+        stay: ``float64 [m, m]``, dense, non-negative: the chain inside the component (its
+            diagonal, self-loops, is ignored: a pivot already excludes it).
+        rhs: ``float64 [m]``, non-negative.
+        leave: ``float64 [m]``: each row's probability of leaving the component, summed from
+            the probabilities that leave it (never ``1 - Σ stay``, which cancels). All positive
+            after elimination, i.e. every state can leave (the chain is absorbing).
+
+    Returns:
+        ``float64 [m]``.
+    """
+    q = np.array(stay, dtype=np.float64, order="C")
+    b = np.array(rhs, dtype=np.float64)
+    out = np.array(leave, dtype=np.float64)
+    m = b.size
+    pivot = np.empty(m)
+    for start in range(0, m, PANEL):
+        end = min(start + PANEL, m)
+        for k in range(start, end):
+            pivot[k] = out[k] + q[k, k + 1:].sum()
+            factor = q[k + 1:, k] / pivot[k]  # [m-k-1]: how much of row i goes through k
+            q[k + 1:, k + 1:end] += np.outer(factor, q[k, k + 1:end])
+            q[k + 1:end, end:] += np.outer(factor[:end - k - 1], q[k, end:])
+            b[k + 1:] += factor * b[k]
+            out[k + 1:] += factor * out[k]
+            q[k + 1:, k] = factor
+        q[end:, end:] += q[end:, start:end] @ q[start:end, end:]
+    if not (pivot > 0).all():
+        raise SolverError("solve_absorbing: a state of the component cannot leave it")
+    upper = np.diag(pivot) - np.triu(q, 1)
+    return solve_triangular(upper, b, check_finite=False)
+
+
+def _row_sums(rows: csr_matrix, keep: np.ndarray) -> np.ndarray:
+    """``[m]``: each row's sum over the stored entries ``keep`` (``bool``, one per entry)."""
+    row_of_entry = np.repeat(np.arange(rows.shape[0]), np.diff(rows.indptr))
+    return np.bincount(row_of_entry[keep], weights=rows.data[keep], minlength=rows.shape[0])
+
+
+def _solve_component_accurately(rows: csr_matrix, inside: np.ndarray, rhs: np.ndarray,
+                                leave: np.ndarray) -> np.ndarray:
+    """One component of :func:`solve_chain`'s accurate mode: LU, and :func:`solve_absorbing`
+    where plays stay over :data:`SLOW_EXIT_STEPS` (told by the same factorization).
+
+    Args:
+        rows: ``[m, n]``: the chain's rows of the component's states. inside: ``int [m]``: their
+            columns. rhs: ``[m]``. leave: ``[m]``: each row's probability of leaving the chain.
+    """
+    stay = rows[:, inside]
+    factors = splu((identity(inside.size, format="csc") - stay).tocsc())
+    steps = factors.solve(np.ones(inside.size))  # expected steps to leave, >= 1
+    if np.isfinite(steps).all() and 1.0 - 1e-9 <= steps.min() and steps.max() <= SLOW_EXIT_STEPS:
+        return factors.solve(rhs)  # short stays: LU is accurate
+    # long stays, or LU too inaccurate to tell
+    member = np.zeros(rows.shape[1], dtype=bool)
+    member[inside] = True
+    # what a row sends outside the component: to solved components, and out of the chain
+    outside = _row_sums(rows, ~member[rows.indices])
+    dense = stay.toarray()
+    np.fill_diagonal(dense, 0.0)
+    return solve_absorbing(dense, rhs, leave + outside)
+
+
+def solve_chain(chain: csr_matrix, reward: np.ndarray, guess: np.ndarray | None = None,
+                leave: np.ndarray | None = None) -> np.ndarray:
     """The solution of ``x = reward + chain @ x`` for a substochastic ``chain [n, n]``.
 
     Components are solved once all components they lead to are solved; ``guess`` (e.g. the
     previous solution in strategy iteration) starts the iterative block solves.
+
+    ``leave`` (``[n]``, each row's probability of leaving the chain, summed by the caller from
+    the probabilities that leave it) asks for the accurate mode, for non-negative ``reward``:
+    components of at most :data:`ELIMINATION_UP_TO` states where plays stay long are solved by
+    :func:`solve_absorbing` instead of LU, and single states divide by what they send elsewhere
+    instead of ``1 - chain[i, i]``. Larger components are solved as always.
     """
     chain = csr_matrix(chain)
     n = chain.shape[0]
@@ -111,9 +206,24 @@ def solve_chain(chain: csr_matrix, reward: np.ndarray,
         single = ready[size[ready] == 1]
         if single.size:
             states = order[starts[single]]
-            inflow = chain[states] @ x  # successors are solved; x of the states is still 0
-            x[states] = (reward[states] + inflow) / (1.0 - diagonal[states])
+            rows_ = chain[states]
+            inflow = rows_ @ x  # successors are solved; x of the states is still 0
+            if leave is None:
+                going = 1.0 - diagonal[states]
+            else:  # what each state sends elsewhere, summed without cancelling
+                entry_row = np.repeat(np.arange(states.size), np.diff(rows_.indptr))
+                going = leave[states] + _row_sums(rows_, rows_.indices != states[entry_row])
+            x[states] = (reward[states] + inflow) / going
         multi = ready[size[ready] > 1]
+        if leave is not None:  # components LU and elimination can take: one at a time
+            small = multi[size[multi] <= ELIMINATION_UP_TO]
+            multi = multi[size[multi] > ELIMINATION_UP_TO]
+            for c in small:
+                states = order[starts[c]:starts[c + 1]]
+                rows_ = chain[states]
+                x[states] = _solve_component_accurately(rows_, states,
+                                                        reward[states] + rows_ @ x,
+                                                        leave[states])
         if multi.size:
             # Components ready in the same round have no edges between them (each one's
             # successors are all solved), so their joint system is block diagonal: one solve.

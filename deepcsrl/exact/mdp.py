@@ -25,6 +25,10 @@ COARSE_TOLERANCE = 1e-9
 """Smallest gain a policy-iteration switch needs after a strict iteration failed (see
 :func:`max_reachability`)."""
 
+ACCURATE_TOLERANCE = 1e-13
+"""Smallest gain a policy-iteration switch needs once evaluations are accurate (see
+:func:`max_reachability`)."""
+
 VERIFY_MARGIN = 1e-9
 """How far above the values :func:`max_reachability` returns it proves the maximum cannot be."""
 
@@ -234,14 +238,19 @@ def verify_upper_bound(mdp: MDP, target: np.ndarray, zero: np.ndarray, values: n
 
 
 def evaluate_reachability(mdp: MDP, strategy: np.ndarray, target: np.ndarray,
-                          zero: np.ndarray, guess: np.ndarray | None = None) -> np.ndarray:
+                          zero: np.ndarray, guess: np.ndarray | None = None,
+                          accurate: bool = False) -> np.ndarray:
     """Probability of reaching ``target`` under a pure strategy, given the states ``zero`` that
     cannot reach it under any strategy.
 
     States from which the strategy itself has no path to ``target`` get 0 too: without that, a
     strategy that closes a loop never leaving the undecided states (a policy-iteration switch
     on round-off can) makes the linear system singular. (Loops that leave only with a tiny
-    probability are :func:`max_reachability`'s to avoid.)"""
+    probability are :func:`max_reachability`'s to avoid.)
+
+    ``accurate`` solves the components where plays stay long by subtraction-free elimination
+    (:func:`deepcsrl.exact.linear.solve_chain`'s accurate mode): slower, and accurate there
+    where LU is not."""
     n = mdp.num_states
     values = target.astype(float)
     played = np.zeros_like(mdp.mask)
@@ -259,7 +268,10 @@ def evaluate_reachability(mdp: MDP, strategy: np.ndarray, target: np.ndarray,
     matrix = csr_matrix((prob[inside], (rows[inside], position[succ][inside])),
                         shape=(maybe.size, maybe.size))
     rhs = (prob * target[succ]).sum(axis=1)
-    values[maybe] = linear.solve_chain(matrix, rhs, None if guess is None else guess[maybe])
+    # to the target, zero or stuck states: summed from those probabilities, never 1 - the rest
+    leave = np.where(inside, 0.0, prob).sum(axis=1) if accurate else None
+    values[maybe] = linear.solve_chain(matrix, rhs, None if guess is None else guess[maybe],
+                                       leave)
     return values
 
 
@@ -283,7 +295,9 @@ def max_reachability_values(mdp: MDP, target: np.ndarray, backend: str = "auto")
 
 def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
                      max_iterations: int = 1000,
-                     coarse_tolerance: float = COARSE_TOLERANCE) -> tuple[np.ndarray, np.ndarray]:
+                     coarse_tolerance: float = COARSE_TOLERANCE,
+                     accurate_tolerance: float = ACCURATE_TOLERANCE,
+                     ) -> tuple[np.ndarray, np.ndarray]:
     """Maximal probability of reaching ``target`` from every state, by policy iteration.
 
     The first strategy moves closer to the target (so it reaches target or a zero state almost
@@ -307,9 +321,17 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
 
     The result is checked before it is returned: :func:`verify_upper_bound` proves the maximum
     at most ``VERIFY_MARGIN`` above the values everywhere (values attained by the strategy, so
-    never above the maximum). Where it cannot, the wider :data:`FALLBACK_MARGINS` are tried and
-    the first proven upper bound is returned instead (logged); a result none of them proves
-    raises instead of being returned.
+    never above the maximum). Where it cannot, the iteration goes on once more from there with
+    accurate evaluations (:func:`evaluate_reachability`'s ``accurate``: components where plays
+    stay long solved by subtraction-free elimination) and switches on gains above
+    ``accurate_tolerance``. That is for regions a strategy leaves only after ~10^8 steps: LU's
+    values there are off by ~10^-8, and a gain of 10^-12 per step, under ``tolerance``, adds up
+    over those steps to a large difference (an N = 20 certification, session 27: switching the
+    54 states whose gains of at most 9.9e-13 had been left raised other values by up to 0.07;
+    evaluated accurately, six more iterations reached proven values, in 8 s). Where that does not
+    prove either, the wider :data:`FALLBACK_MARGINS` are tried and the first proven upper bound
+    is returned instead (logged); a result none of them proves raises instead of being
+    returned.
 
     Returns:
         ``(values [n], strategy [n])``.
@@ -327,9 +349,11 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
     undecided = ~target & ~zero
     strategy = np.where(sure, inside, _closer_strategy(mdp, target))
     values, solved = None, None  # solved: (strategy, values) of the last evaluation that worked
+    accurate = False
     for _ in range(max_iterations):
         try:
-            values = evaluate_reachability(mdp, strategy, target, zero, guess=values)
+            values = evaluate_reachability(mdp, strategy, target, zero, guess=values,
+                                           accurate=accurate)
             solved = (strategy, values)
         except SolverError as failure:
             if solved is None or tolerance >= coarse_tolerance:
@@ -344,6 +368,12 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
         if not better.any():
             if verify_upper_bound(mdp, target, zero, values) is not None:
                 return values, strategy
+            if not accurate:
+                log.info("max_reachability: values not proven within %.0e; evaluating again "
+                         "with slow components solved by elimination, switching on gains "
+                         "above %.0e", VERIFY_MARGIN, accurate_tolerance)
+                accurate, tolerance = True, min(tolerance, accurate_tolerance)
+                continue
             rise = np.where(undecided, q.max(axis=1) - values, 0.0)
             stopped = (f"policy iteration stopped at values that could not be proven within "
                        f"{VERIFY_MARGIN:.0e} of the maximum (switches on gains above "
