@@ -5,6 +5,7 @@
     python scripts/bench_exact.py --backend native   # maximal reachability without Storm
     python scripts/bench_exact.py --compare-lookahead 1 10 --sizes 10 20  # strategy iteration only
     python scripts/bench_exact.py --check-upper --sizes 6 7 8 10   # every setting's best response
+    python scripts/bench_exact.py --compare-substitution --sizes 10 20   # linear solves' halving
 
 Prints, per case: game/product sizes, seconds to build the product, to solve the discounted game
 and certify the bounds (all discount attempts), the optimum at the start, the largest bound gap,
@@ -16,7 +17,13 @@ first, and checks that the values agree. ``--check-upper`` also solves the best 
 every discount setting (what ``optimum_bounds`` did before session 26, where it now solves only
 the last setting's, or none where a few backups prove the lower bound) and prints how far the
 upper bound from all of them lies below the one given, and their seconds as a ratio to the
-solve's. Not a test: the figures depend on the machine.
+solve's. ``--compare-substitution`` times the discounted game's strategy iteration (the paper's
+discounts) and the certification of its strategy, with the linear solves' substitution of one
+player's states (``solve_chain(substitute=...)``, which the discounted evaluations use) and
+without it (the baseline, first: the solves as they were before session 27), and checks that
+the values agree. (Certification's evaluations do not substitute: session 27 measured them
+1.07× slower with it at N = 20, their solves being a small part.) Not a test: the figures
+depend on the machine.
 """
 
 from __future__ import annotations
@@ -27,7 +34,13 @@ import time
 
 import numpy as np
 
-from deepcsrl.exact import optimum_bounds, solve_discounted, upper_bound_from_environment
+from deepcsrl.exact import (
+    certified_probability,
+    linear,
+    optimum_bounds,
+    solve_discounted,
+    upper_bound_from_environment,
+)
 from deepcsrl.exact.mdp import BACKENDS
 from deepcsrl.games import adversary_family_map, adversary_game, load_map, robust_game
 from deepcsrl.logic import translate
@@ -58,9 +71,15 @@ def main() -> None:
                         help="time strategy iteration alone with each look-ahead instead")
     parser.add_argument("--check-upper", action="store_true",
                         help="also solve every discount setting's best response and compare")
+    parser.add_argument("--compare-substitution", action="store_true",
+                        help="time strategy iteration and one certification with and without "
+                             "the linear solves' substitution instead")
     args = parser.parse_args()
     if args.compare_lookahead:
         compare_lookahead(args.sizes, args.compare_lookahead)
+        return
+    if args.compare_substitution:
+        compare_substitution(args.sizes, args.backend)
         return
     baseline = None
     print(f"{'case':<16} {'game':>8} {'product':>9} {'build s':>8} {'solve s':>8} "
@@ -116,6 +135,37 @@ def compare_lookahead(sizes, lookaheads) -> None:
             print(f"{name:<16} {product.num_states:>9} {lookahead:>9} {solution.iterations:>7} "
                   f"{solution.seconds:>8.2f} {solution.seconds / first.seconds:>7.2f} "
                   f"{np.abs(solution.values - first.values).max():>9.1e}", flush=True)
+        del product
+
+
+def compare_substitution(sizes, backend: str) -> None:
+    """Strategy iteration and its strategy's certification, per case, without and with
+    substitution: seconds, ratio, and the largest difference of the values."""
+    substituting = linear.solve_chain
+
+    def without_substitution(*args, substitute=None, **kwargs):
+        return substituting(*args, **kwargs)
+
+    print(f"{'case':<16} {'product':>9} {'substitution':>12} {'solve s':>8} {'certify s':>9} "
+          f"{'ratio':>7} {'max |ΔV|':>9} {'max |Δcert|':>11}")
+    for name, make_game, formula in cases(sizes):
+        product = build_product(make_game().game, translate(formula))
+        first = None
+        for label, solve_chain in (("off", without_substitution), ("on", substituting)):
+            linear.solve_chain = solve_chain
+            try:
+                solution = solve_discounted(product)
+                started = time.perf_counter()
+                certified = certified_probability(product, solution.strategy, backend=backend)
+                certifying = time.perf_counter() - started
+            finally:
+                linear.solve_chain = substituting
+            total = solution.seconds + certifying
+            first = first or (solution, certified, total)
+            print(f"{name:<16} {product.num_states:>9} {label:>12} {solution.seconds:>8.2f} "
+                  f"{certifying:>9.2f} {total / first[2]:>7.2f} "
+                  f"{np.abs(solution.values - first[0].values).max():>9.1e} "
+                  f"{np.nanmax(np.abs(certified - first[1])):>11.1e}", flush=True)
         del product
 
 

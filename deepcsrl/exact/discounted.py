@@ -103,7 +103,8 @@ def evaluate_strategy(product: ProductGame, strategy: np.ndarray,
     matrix = csr_matrix(((discount[:, None] * prob)[used],
                          (np.broadcast_to(rows[:, None], succ.shape)[used], succ[used])),
                         shape=(P, P))
-    return linear.solve_chain(matrix, reward, guess)
+    # the players alternate in the product games: the environment's states are substituted out
+    return linear.solve_chain(matrix, reward, guess, substitute=product.owner != CONTROLLER)
 
 
 LOOKAHEAD = 10

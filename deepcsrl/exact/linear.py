@@ -171,7 +171,8 @@ def _solve_component_accurately(rows: csr_matrix, inside: np.ndarray, rhs: np.nd
 
 
 def solve_chain(chain: csr_matrix, reward: np.ndarray, guess: np.ndarray | None = None,
-                leave: np.ndarray | None = None) -> np.ndarray:
+                leave: np.ndarray | None = None,
+                substitute: np.ndarray | None = None) -> np.ndarray:
     """The solution of ``x = reward + chain @ x`` for a substochastic ``chain [n, n]``.
 
     Components are solved once all components they lead to are solved; ``guess`` (e.g. the
@@ -182,8 +183,40 @@ def solve_chain(chain: csr_matrix, reward: np.ndarray, guess: np.ndarray | None 
     components of at most :data:`ELIMINATION_UP_TO` states where plays stay long are solved by
     :func:`solve_absorbing` instead of LU, and single states divide by what they send elsewhere
     instead of ``1 - chain[i, i]``. Larger components are solved as always.
+
+    ``substitute`` (``bool [n]``) names states that may be substituted out first, e.g. one
+    player's states of a game where the players alternate: those of them with no edge to one
+    another (nor to themselves), ``I``, are worth ``x_I = reward_I + chain_IJ x_J``, which goes
+    into their predecessors' rows, and only the other states ``J`` are solved, with
+    ``chain_JJ + chain_JI chain_IJ``. In an alternating game that halves the system and squares
+    the chain's contraction (N = 20: 0.56× the time of one discounted evaluation from scratch,
+    0.63× warm-started, values within 2e-15; ``scripts/bench_exact.py --compare-substitution``).
+    Sums and products of non-negative numbers only, so the accurate mode keeps its accuracy.
     """
     chain = csr_matrix(chain)
+    if substitute is None:
+        return _solve_by_components(chain, reward, guess, leave)
+    rows, cols = chain.nonzero()
+    linked = np.zeros(chain.shape[0], dtype=bool)  # a candidate with an edge to a candidate
+    linked[rows[substitute[rows] & substitute[cols]]] = True
+    gone = substitute & ~linked
+    kept = ~gone
+    into_kept, into_gone = chain[kept][:, kept], chain[kept][:, gone]
+    from_gone = chain[gone][:, kept]
+    reduced = csr_matrix(into_kept + into_gone @ from_gone)
+    kept_values = _solve_by_components(
+        reduced, reward[kept] + into_gone @ reward[gone],
+        None if guess is None else guess[kept],
+        None if leave is None else leave[kept] + into_gone @ leave[gone])
+    x = np.empty(chain.shape[0])
+    x[kept] = kept_values
+    x[gone] = reward[gone] + from_gone @ kept_values
+    return x
+
+
+def _solve_by_components(chain: csr_matrix, reward: np.ndarray, guess: np.ndarray | None,
+                         leave: np.ndarray | None) -> np.ndarray:
+    """:func:`solve_chain` without substitution."""
     n = chain.shape[0]
     x = np.zeros(n)
     if n == 0:
