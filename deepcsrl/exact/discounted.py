@@ -20,6 +20,7 @@ from scipy.sparse import csr_matrix
 
 from deepcsrl.errors import SolverError
 from deepcsrl.exact import linear
+from deepcsrl.exact.rows import row_max, row_min
 from deepcsrl.games.game import CONTROLLER
 from deepcsrl.product import ProductGame
 
@@ -81,8 +82,8 @@ class _Bellman:
 
     def best(self, q: np.ndarray) -> np.ndarray:
         """``[P]``: max over available actions at controller states, min at the environment's."""
-        return np.where(self.controller, np.where(self.mask, q, -np.inf).max(axis=1),
-                        np.where(self.mask, q, np.inf).min(axis=1))
+        return np.where(self.controller, row_max(np.where(self.mask, q, -np.inf)),
+                        row_min(np.where(self.mask, q, np.inf)))
 
     def greedy(self, q: np.ndarray) -> np.ndarray:
         """``int64 [P]``: an action achieving :meth:`best` at each state."""
@@ -179,9 +180,9 @@ def _improvable(bellman: _Bellman, q: np.ndarray, strategy: np.ndarray, toleranc
     than ``tolerance`` under ``q``."""
     current = q[np.arange(len(strategy)), strategy]
     if controller_moves:
-        return bellman.controller & (np.where(bellman.mask, q, -np.inf).max(axis=1)
+        return bellman.controller & (row_max(np.where(bellman.mask, q, -np.inf))
                                      > current + tolerance)
-    return ~bellman.controller & (np.where(bellman.mask, q, np.inf).min(axis=1)
+    return ~bellman.controller & (row_min(np.where(bellman.mask, q, np.inf))
                                   < current - tolerance)
 
 

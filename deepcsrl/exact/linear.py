@@ -225,8 +225,10 @@ def _solve_by_components(chain: csr_matrix, reward: np.ndarray, guess: np.ndarra
     size = np.bincount(component, minlength=count)
     rows, cols = chain.nonzero()
     across = component[rows] != component[cols]
-    # condensation edges (component -> successor component), deduplicated
-    edges = np.unique(np.stack([component[rows[across]], component[cols[across]]]), axis=1)
+    # condensation edges (component -> successor component), deduplicated as one int64 key
+    # each (np.unique over axis=1 sorts row tuples: 0.4 s a solve at N = 20)
+    key = np.unique(component[rows[across]].astype(np.int64) * count + component[cols[across]])
+    edges = np.stack([key // count, key % count])
     pending = np.bincount(edges[0], minlength=count)  # unsolved successor components
     predecessors = csr_matrix((np.ones(edges.shape[1], dtype=np.int8), (edges[1], edges[0])),
                               shape=(count, count))

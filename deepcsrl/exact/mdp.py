@@ -17,6 +17,7 @@ from scipy.sparse.csgraph import connected_components
 
 from deepcsrl.errors import DeepCSRLError, SolverError
 from deepcsrl.exact import linear, storm
+from deepcsrl.exact.rows import row_max
 from deepcsrl.graphs import reachable
 
 log = logging.getLogger(__name__)
@@ -227,7 +228,7 @@ def verify_upper_bound(mdp: MDP, target: np.ndarray, zero: np.ndarray, values: n
     upper = guess
     for _ in range(sweeps):
         # probabilities are at most 1, so is the maximum: clipping keeps T monotone, same lfp
-        backup = np.where(undecided, np.minimum(action_values(mdp, upper).max(axis=1), 1.0),
+        backup = np.where(undecided, np.minimum(row_max(action_values(mdp, upper)), 1.0),
                           upper)
         if (backup <= upper + ROUNDING).all():
             return upper
@@ -364,7 +365,8 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
             (strategy, values), tolerance = solved, coarse_tolerance
         q = action_values(mdp, values)
         current = q[np.arange(mdp.num_states), strategy]
-        better = (q.max(axis=1) > current + tolerance) & undecided
+        best = row_max(q)
+        better = (best > current + tolerance) & undecided
         if not better.any():
             if verify_upper_bound(mdp, target, zero, values) is not None:
                 return values, strategy
@@ -374,7 +376,7 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
                          "above %.0e", VERIFY_MARGIN, accurate_tolerance)
                 accurate, tolerance = True, min(tolerance, accurate_tolerance)
                 continue
-            rise = np.where(undecided, q.max(axis=1) - values, 0.0)
+            rise = np.where(undecided, best - values, 0.0)
             stopped = (f"policy iteration stopped at values that could not be proven within "
                        f"{VERIFY_MARGIN:.0e} of the maximum (switches on gains above "
                        f"{tolerance:.0e}; one backup still raises {int((rise > 0).sum())} values, "
