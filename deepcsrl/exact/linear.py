@@ -189,8 +189,9 @@ def solve_chain(chain: csr_matrix, reward: np.ndarray, guess: np.ndarray | None 
     another (nor to themselves), ``I``, are worth ``x_I = reward_I + chain_IJ x_J``, which goes
     into their predecessors' rows, and only the other states ``J`` are solved, with
     ``chain_JJ + chain_JI chain_IJ``. In an alternating game that halves the system and squares
-    the chain's contraction (N = 20: 0.56× the time of one discounted evaluation from scratch,
-    0.63× warm-started, values within 2e-15; ``scripts/bench_exact.py --compare-substitution``).
+    the chain's contraction (N = 20, session 27: one discounted evaluation 0.56× the time from
+    scratch and 0.63× warm-started, values within 2e-15; the whole strategy iteration 0.87×,
+    ``scripts/bench_exact.py --compare-substitution``).
     Sums and products of non-negative numbers only, so the accurate mode keeps its accuracy.
     """
     chain = csr_matrix(chain)
