@@ -40,7 +40,8 @@ maximum, and on the safe side of it for every caller: a certificate one minus an
 maximum, an optimum's upper bound a controller's). Seen at N = 20 (session 26): a trained
 network's certification whose policy iteration stopped where one backup still raised 49,193
 values by up to 9.9e-13, under its 1e-12 switching tolerance, and 200 backups could not prove
-1e-9."""
+1e-9 — nor any of these margins. The accurate second phase of :func:`max_reachability` solves
+that one (session 27); the margins stay as the last resort before refusing."""
 
 VERIFY_SWEEPS = 200
 """Bellman backups :func:`verify_upper_bound` tries before it gives up."""
