@@ -140,31 +140,37 @@ def solve_absorbing(stay: np.ndarray, rhs: np.ndarray, leave: np.ndarray) -> np.
     return solve_triangular(upper, b, check_finite=False)
 
 
-def _row_sums(rows: csr_matrix, keep: np.ndarray) -> np.ndarray:
-    """``[m]``: each row's sum over the stored entries ``keep`` (``bool``, one per entry)."""
+def _sent_outside(rows: csr_matrix, component: np.ndarray, own: np.ndarray) -> np.ndarray:
+    """``[m]``: what each of the chain's ``rows`` sends outside its own component, summed from
+    those entries (never ``1 -`` the rest, which cancels).
+
+    Args:
+        rows: ``[m, n]``. component: ``int [n]``: every state's component. own: ``int [m]``:
+            the component of each row's state.
+    """
     row_of_entry = np.repeat(np.arange(rows.shape[0]), np.diff(rows.indptr))
-    return np.bincount(row_of_entry[keep], weights=rows.data[keep], minlength=rows.shape[0])
+    out = component[rows.indices] != own[row_of_entry]
+    return np.bincount(row_of_entry[out], weights=rows.data[out], minlength=rows.shape[0])
 
 
 def _solve_component_accurately(rows: csr_matrix, inside: np.ndarray, rhs: np.ndarray,
-                                leave: np.ndarray) -> np.ndarray:
+                                leave: np.ndarray, component: np.ndarray) -> np.ndarray:
     """One component of :func:`solve_chain`'s accurate mode: LU, and :func:`solve_absorbing`
     where plays stay over :data:`SLOW_EXIT_STEPS` (told by the same factorization).
 
     Args:
         rows: ``[m, n]``: the chain's rows of the component's states. inside: ``int [m]``: their
             columns. rhs: ``[m]``. leave: ``[m]``: each row's probability of leaving the chain.
+            component: ``int [n]``: every state's component.
     """
     stay = rows[:, inside]
     factors = splu((identity(inside.size, format="csc") - stay).tocsc())
     steps = factors.solve(np.ones(inside.size))  # expected steps to leave, >= 1
     if np.isfinite(steps).all() and 1.0 - 1e-9 <= steps.min() and steps.max() <= SLOW_EXIT_STEPS:
         return factors.solve(rhs)  # short stays: LU is accurate
-    # long stays, or LU too inaccurate to tell
-    member = np.zeros(rows.shape[1], dtype=bool)
-    member[inside] = True
-    # what a row sends outside the component: to solved components, and out of the chain
-    outside = _row_sums(rows, ~member[rows.indices])
+    # long stays, or LU too inaccurate to tell; what a row sends outside the component goes
+    # to solved components or out of the chain
+    outside = _sent_outside(rows, component, component[inside])
     dense = stay.toarray()
     np.fill_diagonal(dense, 0.0)
     return solve_absorbing(dense, rhs, leave + outside)
@@ -202,7 +208,8 @@ def solve_chain(chain: csr_matrix, reward: np.ndarray, guess: np.ndarray | None 
     linked[rows[substitute[rows] & substitute[cols]]] = True
     gone = substitute & ~linked
     kept = ~gone
-    into_kept, into_gone = chain[kept][:, kept], chain[kept][:, gone]
+    from_kept = chain[kept]
+    into_kept, into_gone = from_kept[:, kept], from_kept[:, gone]
     from_gone = chain[gone][:, kept]
     reduced = csr_matrix(into_kept + into_gone @ from_gone)
     kept_values = _solve_by_components(
@@ -247,8 +254,7 @@ def _solve_by_components(chain: csr_matrix, reward: np.ndarray, guess: np.ndarra
             if leave is None:
                 going = 1.0 - diagonal[states]
             else:  # what each state sends elsewhere, summed without cancelling
-                entry_row = np.repeat(np.arange(states.size), np.diff(rows_.indptr))
-                going = leave[states] + _row_sums(rows_, rows_.indices != states[entry_row])
+                going = leave[states] + _sent_outside(rows_, component, component[states])
             x[states] = (reward[states] + inflow) / going
         multi = ready[size[ready] > 1]
         if leave is not None:  # components LU and elimination can take: one at a time
@@ -259,7 +265,7 @@ def _solve_by_components(chain: csr_matrix, reward: np.ndarray, guess: np.ndarra
                 rows_ = chain[states]
                 x[states] = _solve_component_accurately(rows_, states,
                                                         reward[states] + rows_ @ x,
-                                                        leave[states])
+                                                        leave[states], component)
         if multi.size:
             # Components ready in the same round have no edges between them (each one's
             # successors are all solved), so their joint system is block diagonal: one solve.
