@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from functools import cached_property
 from importlib import resources
 from pathlib import Path
 
@@ -104,16 +105,31 @@ class GridGame:
     robot_cell: np.ndarray
     adversary_cell: np.ndarray
 
+    @cached_property
+    def _controller_states(self) -> dict[tuple[int, int, int, int], int]:
+        """(robot row, column, adversary row, column) -> controller state; the adversary's are
+        ``-1`` where the game has none. Built once: :meth:`state` is called per grid cell, and
+        a scan of every state per call took 7 ms each at N = 20 (18 s of ``solve.py``)."""
+        controller = np.flatnonzero(self.game.owner == CONTROLLER)
+        cells = np.concatenate([self.robot_cell[controller], self.adversary_cell[controller]], 1)
+        # the lowest state with those cells wins, as the scan this replaces returned
+        return {tuple(key): int(s) for key, s in reversed(list(zip(cells.tolist(), controller)))}
+
     def state(self, robot, adversary=None) -> int:
         """The controller state with the robot (and the adversary) in the given cells."""
         robot = self.map.check_cell(robot, "robot cell")
-        want = (self.game.owner == CONTROLLER) & (self.robot_cell == robot).all(axis=1)
         if self.dynamics == "adversary":
             if adversary is None:
                 raise GameError("the adversary game needs the adversary's cell too")
             adversary = self.map.check_cell(adversary, "adversary cell")
-            want &= (self.adversary_cell == adversary).all(axis=1)
-        return int(np.flatnonzero(want)[0])
+        else:
+            adversary = (-1, -1)
+        try:
+            return self._controller_states[(*robot, *adversary)]
+        except KeyError:
+            raise GameError(f"no controller state has the robot at {robot}"
+                            + (f" and the adversary at {adversary}"
+                               if self.dynamics == "adversary" else "")) from None
 
 
 # ---------------------------------------------------------------------------------------------
