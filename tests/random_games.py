@@ -33,3 +33,17 @@ def random_strategy(rng, product, switch_probability=0.3):
         else:
             strategy[p] = rng.choice(game_actions if len(game_actions) else allowed)
     return strategy
+
+
+def random_mdp(rng, n=10, actions=3, successors=3, zero_share=0.3):
+    """A random MDP (``deepcsrl.exact.mdp.MDP``) with some probabilities 0, so that closed loops
+    and end components are common; at least one available action per state."""
+    from deepcsrl.exact.mdp import MDP
+
+    succ = rng.integers(0, n, size=(n, actions, successors))
+    prob = rng.dirichlet(np.ones(successors), size=(n, actions))
+    prob = np.where(rng.random(prob.shape) < zero_share, 0.0, prob)
+    prob[..., 0] += 1.0 - prob.sum(axis=2)
+    mask = rng.random((n, actions)) < 0.8
+    mask[np.arange(n), rng.integers(0, actions, n)] = True
+    return MDP(succ, np.where(mask[:, :, None], prob, 0.0), mask)

@@ -17,7 +17,7 @@ from scipy.sparse.csgraph import connected_components
 
 from deepcsrl.errors import DeepCSRLError, SolverError
 from deepcsrl.exact import linear, storm
-from deepcsrl.exact.rows import row_max
+from deepcsrl.exact.rows import all_last, row_max, sum_last
 from deepcsrl.graphs import reachable
 
 log = logging.getLogger(__name__)
@@ -85,18 +85,30 @@ class MDP:
     def edges(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(source, target)`` of every positive-probability edge of the allowed ``actions``."""
         used = actions[:, :, None] & (self.probabilities > 0)
-        sources = np.broadcast_to(np.arange(self.num_states)[:, None, None], used.shape)[used]
-        return sources, self.successors[used]
+        flat = np.flatnonzero(used)  # row-major: source-major, as the boolean index was
+        return flat // (used.shape[1] * used.shape[2]), self.successors.reshape(-1)[flat]
 
-    def stays_within(self, actions: np.ndarray, label: np.ndarray) -> np.ndarray:
+    def stays_within(self, actions: np.ndarray, label: np.ndarray,
+                     rows: np.ndarray | None = None) -> np.ndarray:
         """``bool [n, A]``: every successor of the action has the same ``label`` as its source
-        (``label < 0`` means outside everything)."""
-        same = (label[self.successors] == label[:, None, None]) | (self.probabilities <= 0)
-        return actions & same.all(axis=2) & (label >= 0)[:, None]
+        (``label < 0`` means outside everything). With ``rows`` (state indices), ``actions`` is
+        ``bool [len(rows), A]`` of those states and so is the result; ``label`` stays ``[n]``."""
+        successors, probabilities = ((self.successors, self.probabilities) if rows is None else
+                                     (self.successors[rows], self.probabilities[rows]))
+        own = label if rows is None else label[rows]
+        same = (label[successors] == own[:, None, None]) | (probabilities <= 0)
+        return actions & all_last(same) & (own >= 0)[:, None]
 
 
 def end_components(mdp: MDP, allowed: np.ndarray, actions: np.ndarray | None = None):
     """Maximal end components of the sub-MDP on the ``allowed`` states.
+
+    The classic decomposition (de Alfaro 1997): strongly connected components of the graph of the
+    actions that stay inside their component, dropping the others, until nothing changes. Only
+    the components where something changed are decomposed again: a component whose every state
+    keeps an action and every action stays inside is final, whatever happens elsewhere (at
+    N = 20 most components are final after the first round, and each round's full graph was
+    most of a certification's time).
 
     Args:
         allowed: ``bool [n]``.
@@ -106,21 +118,27 @@ def end_components(mdp: MDP, allowed: np.ndarray, actions: np.ndarray | None = N
         ``(component [n], actions [n, A])``: component id of each state in some MEC (``-1``
         otherwise, ids are arbitrary non-negative ints) and the actions that stay inside it.
     """
-    n = mdp.num_states
     actions = (mdp.mask if actions is None else actions) & allowed[:, None]
     label = np.where(allowed, 0, -1)
-    while True:
-        actions = mdp.stays_within(actions, label)
-        alive = actions.any(axis=1)
-        sources, targets = mdp.edges(actions)
-        graph = csr_matrix((np.ones(len(sources), dtype=np.int8), (sources, targets)),
-                           shape=(n, n))
+    actions = mdp.stays_within(actions, label)
+    todo = np.flatnonzero(allowed)  # states whose component may still split
+    while todo.size:
+        kept = actions[todo]  # [m, A]: each stays inside the state's current component
+        position = np.full(mdp.num_states, -1)
+        position[todo] = np.arange(todo.size)
+        # the components being split consist of ``todo`` states only, so all edges stay there
+        sub = MDP(mdp.successors[todo], mdp.probabilities[todo], kept)
+        sources, targets = sub.edges(kept)
+        graph = csr_matrix((np.ones(len(sources), dtype=np.int8),
+                            (sources, position[targets])), shape=(todo.size, todo.size))
         _, scc = connected_components(graph, directed=True, connection="strong")
-        new_label = np.where(alive, scc, -1)
-        new_actions = mdp.stays_within(actions, new_label)
-        if np.array_equal(new_actions, actions) and np.array_equal(new_label >= 0, label >= 0):
-            return new_label, new_actions
-        actions, label = new_actions, new_label
+        fresh = np.where(kept.any(axis=1), label.max() + 1 + scc, -1)  # new ids, never reused
+        label[todo] = fresh
+        staying = mdp.stays_within(kept, label, rows=todo)
+        actions[todo] = staying
+        changed = (staying != kept).any(axis=1) & (fresh >= 0)
+        todo = todo[np.isin(fresh, np.unique(fresh[changed]))]
+    return label, actions
 
 
 def can_reach(mdp: MDP, target: np.ndarray, actions: np.ndarray | None = None) -> np.ndarray:
@@ -196,9 +214,24 @@ def _closer_strategy(mdp: MDP, target: np.ndarray) -> np.ndarray:
     return np.where(closer.any(axis=1), closer.argmax(axis=1), mdp.mask.argmax(axis=1))
 
 
+def _start_from(mdp: MDP, target: np.ndarray, hint: np.ndarray,
+                closer: np.ndarray) -> np.ndarray:
+    """``int64 [n]``: ``hint``'s action where it is available and the states playing it have a
+    path to ``target`` under it, ``closer``'s (:func:`_closer_strategy`) elsewhere. Still
+    proper: a state that keeps ``hint`` reaches the target through states that keep it too, and
+    one that does not comes one step closer with positive probability."""
+    hint = np.asarray(hint, dtype=np.int64)
+    available = (hint >= 0) & (hint < mdp.mask.shape[1])
+    available[available] = mdp.mask[np.flatnonzero(available), hint[available]]
+    played = np.zeros_like(mdp.mask)
+    played[np.flatnonzero(available), hint[available]] = True
+    keeps = available & can_reach(mdp, target, played)
+    return np.where(keeps, hint, closer)
+
+
 def action_values(mdp: MDP, values: np.ndarray) -> np.ndarray:
     """``float64 [n, A]``: expected ``values`` after each action (``-inf`` where unavailable)."""
-    q = (mdp.probabilities * values[mdp.successors]).sum(axis=2)
+    q = sum_last(mdp.probabilities * values[mdp.successors])
     return np.where(mdp.mask, q, -np.inf)
 
 
@@ -277,9 +310,11 @@ def evaluate_reachability(mdp: MDP, strategy: np.ndarray, target: np.ndarray,
     return values
 
 
-def max_reachability_values(mdp: MDP, target: np.ndarray, backend: str = "auto") -> np.ndarray:
+def max_reachability_values(mdp: MDP, target: np.ndarray, backend: str = "auto",
+                            initial_strategy: np.ndarray | None = None) -> np.ndarray:
     """Maximal probability of reaching ``target`` (``bool [n]``) from every state, ``float64
-    [n]``, by the ``backend`` (see :data:`BACKENDS`; the two agree to ~1e-12, tested).
+    [n]``, by the ``backend`` (see :data:`BACKENDS`; the two agree to ~1e-12, tested);
+    ``initial_strategy`` starts native policy iteration (:func:`max_reachability`).
 
     Raises:
         SolverError: the backend could not compute it (``auto`` tries native after Storm).
@@ -292,21 +327,25 @@ def max_reachability_values(mdp: MDP, target: np.ndarray, backend: str = "auto")
             if backend == "storm":
                 raise
             log.warning("%s; solving by native policy iteration instead", failure)
-    return max_reachability(mdp, target)[0]
+    return max_reachability(mdp, target, initial_strategy=initial_strategy)[0]
 
 
 def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
                      max_iterations: int = 1000,
                      coarse_tolerance: float = COARSE_TOLERANCE,
                      accurate_tolerance: float = ACCURATE_TOLERANCE,
+                     initial_strategy: np.ndarray | None = None,
                      ) -> tuple[np.ndarray, np.ndarray]:
     """Maximal probability of reaching ``target`` from every state, by policy iteration.
 
     The first strategy moves closer to the target (so it reaches target or a zero state almost
     surely and its linear system is non-singular); strict improvements keep that property in
-    exact arithmetic. In floating point, switches on gains at the ``tolerance`` can close loops
-    that leave the undecided states only with probability ~10^-12 per step (seen on N = 20
-    products: BiCGSTAB diverges on the nearly singular system). When an evaluation fails so,
+    exact arithmetic. ``initial_strategy`` (``int [n]``, e.g. a discounted game's solution, which
+    is nearly optimal here) replaces it wherever it is available and has a path to the target
+    (:func:`_start_from`): fewer iterations (N = 20's best response: 18 instead of 22), the
+    same result. In floating point, switches on gains at the ``tolerance`` can close loops that
+    leave the undecided states only with probability ~10^-12 per step (seen on N = 20 products:
+    BiCGSTAB diverges on the nearly singular system). When an evaluation fails so,
     the iteration goes back to the last strategy it could evaluate and from then on switches
     only on gains above ``coarse_tolerance`` (logged). Results are unchanged wherever the
     strict iteration succeeds. After such a back-off the values are a strategy's, hence never
@@ -350,6 +389,8 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
     zero = ~can_reach(mdp, target)
     undecided = ~target & ~zero
     strategy = np.where(sure, inside, _closer_strategy(mdp, target))
+    if initial_strategy is not None:
+        strategy = np.where(sure, strategy, _start_from(mdp, target, initial_strategy, strategy))
     values, solved = None, None  # solved: (strategy, values) of the last evaluation that worked
     accurate = False
     for _ in range(max_iterations):

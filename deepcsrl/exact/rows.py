@@ -1,5 +1,5 @@
-"""Reductions over the small last axis of ``[n, A]`` arrays (one row of action values per
-state), done column by column.
+"""Reductions over the small last axis of ``[n, A]`` (or ``[n, A, K]``) arrays (one row of
+action values per state, one set of successors per action), done column by column.
 
 numpy reduces ``axis=1`` of a C-ordered ``[n, 4]`` array several times slower than the same
 work as ``A`` vectorized passes over its columns (500k × 4: 22–29 ms for ``max(axis=1)``
@@ -25,4 +25,21 @@ def row_min(values: np.ndarray) -> np.ndarray:
     out = values[:, 0].copy()
     for column in range(1, values.shape[1]):
         np.minimum(out, values[:, column], out=out)
+    return out
+
+
+def all_last(values: np.ndarray) -> np.ndarray:
+    """``values.all(axis=-1)`` of a boolean array whose last axis is small (``>= 1``)."""
+    out = values[..., 0].copy()
+    for column in range(1, values.shape[-1]):
+        out &= values[..., column]
+    return out
+
+
+def sum_last(values: np.ndarray) -> np.ndarray:
+    """``values.sum(axis=-1)`` of a float array whose last axis is small (``>= 1``), added in
+    order (as numpy adds so few terms)."""
+    out = values[..., 0].copy()
+    for column in range(1, values.shape[-1]):
+        out += values[..., column]
     return out
