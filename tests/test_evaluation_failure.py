@@ -61,7 +61,7 @@ def test_a_bound_the_solver_cannot_compute_becomes_the_trivial_one(monkeypatch, 
 
     setup = build_setup(compose(["+exp=adversary"]))
 
-    def fails(product, strategy, backend="native"):
+    def fails(product, strategy, backend="native", controller_strategy=None):
         raise SolverError("values could not be proven (simulated)")
 
     monkeypatch.setattr(certify_module, "best_response_probability", fails)

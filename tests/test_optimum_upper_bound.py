@@ -37,9 +37,9 @@ def solves(monkeypatch):
     solved = []
     real = certify_module.best_response_probability
 
-    def counted(product, strategy, backend="native"):
+    def counted(product, strategy, backend="native", controller_strategy=None):
         solved.append(product.discounts)
-        return real(product, strategy, backend)
+        return real(product, strategy, backend, controller_strategy)
 
     monkeypatch.setattr(certify_module, "best_response_probability", counted)
     return solved
@@ -115,11 +115,11 @@ def test_a_failed_last_best_response_falls_back_to_a_skipped_one(monkeypatch):
     real = certify_module.best_response_probability
     calls = []
 
-    def first_fails(product, strategy, backend="native"):
+    def first_fails(product, strategy, backend="native", controller_strategy=None):
         calls.append(product.discounts)
         if len(calls) == 1:
             raise SolverError("values could not be proven (simulated)")
-        return real(product, strategy, backend)
+        return real(product, strategy, backend, controller_strategy)
 
     monkeypatch.setattr(certify_module, "best_response_probability", first_fails)
     # the same discounts twice: neither lower bound is the optimum everywhere (gap 0.012)

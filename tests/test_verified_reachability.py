@@ -116,7 +116,7 @@ def test_values_short_of_the_maximum_are_refused_not_certified(monkeypatch):
     strict = max_reachability
     monkeypatch.setattr(exact_mdp, "almost_surely_reach", lambda mdp, target: target.copy())
     monkeypatch.setattr(exact_mdp, "max_reachability",
-                        lambda mdp, target: strict(mdp, target, tolerance=1e-9,
-                                                   accurate_tolerance=1e-9))
+                        lambda mdp, target, **options: strict(
+                            mdp, target, tolerance=1e-9, accurate_tolerance=1e-9, **options))
     with pytest.raises(SolverError, match="could not be proven"):
         certified_probability(product, strategy, sources=sources, backend="native")

@@ -265,15 +265,19 @@ def _best_response_mdp(product: ProductGame, strategy: np.ndarray) -> tuple[MDP,
 
 
 def best_response_probability(product: ProductGame, strategy: np.ndarray,
-                              backend: str = "native") -> np.ndarray:
+                              backend: str = "native",
+                              controller_strategy: np.ndarray | None = None) -> np.ndarray:
     """Best probability of satisfying the formula against a fixed environment strategy.
 
     The controller plays any strategy but never switches copies, so in copy ``c`` it faces the
     environment strategy ``strategy(·, ·, c)``: a strategy of the original game with the DRA state
-    as memory. Returns ``float64 [P]`` (``nan`` at dummy states).
+    as memory. Returns ``float64 [P]`` (``nan`` at dummy states). ``controller_strategy`` (``int
+    [P]``, e.g. the controller's half of the discounted solution ``strategy`` comes from) starts
+    native policy iteration where it applies: at N = 20 it needs fewer evaluations than
+    starting from moves towards the target; the result is the same.
     """
     mdp, target = _best_response_mdp(product, strategy)
-    values = max_reachability_values(mdp, target, backend)
+    values = max_reachability_values(mdp, target, backend, initial_strategy=controller_strategy)
     return np.where(product.is_dummy, np.nan, values)
 
 
@@ -300,13 +304,16 @@ def proven_best_response_bound(product: ProductGame, strategy: np.ndarray, lower
 
 
 def upper_bound_from_environment(product: ProductGame, strategy: np.ndarray,
-                                 backend: str = "native") -> np.ndarray:
+                                 backend: str = "native",
+                                 controller_strategy: np.ndarray | None = None) -> np.ndarray:
     """Upper bound on the optimum at every real product state ``(s, q, i)``: the smallest best
     response over the copies' environment strategies at ``(s, q)``. ``nan`` at dummies.
 
-    Native by default, like :func:`best_response_probability`: Storm's value iteration converges
-    slowly on the controller's best-response MDPs (N = 20: over 15 minutes, native ~4)."""
-    return _smallest_over_copies(product, best_response_probability(product, strategy, backend))
+    Native by default, like :func:`best_response_probability` (``controller_strategy`` is its
+    starting point): Storm's value iteration converges slowly on the controller's best-response
+    MDPs (N = 20: over 15 minutes, native ~4)."""
+    return _smallest_over_copies(product, best_response_probability(
+        product, strategy, backend, controller_strategy))
 
 
 def proven_upper_bound(product: ProductGame, strategy: np.ndarray, lower: np.ndarray,
@@ -391,11 +398,11 @@ class OptimumBounds:
 
 
 def _bound_or_none(bound: Callable[..., np.ndarray], product: ProductGame,
-                   strategy: np.ndarray, backend: str, what: str) -> np.ndarray | None:
-    """``bound(product, strategy, backend=backend)``, or None where the exact module cannot
-    compute it (logged: the caller uses the trivial bound there)."""
+                   strategy: np.ndarray, backend: str, what: str, **options) -> np.ndarray | None:
+    """``bound(product, strategy, backend=backend, **options)``, or None where the exact module
+    cannot compute it (logged: the caller uses the trivial bound there)."""
     try:
-        return bound(product, strategy, backend=backend)
+        return bound(product, strategy, backend=backend, **options)
     except SolverError as failure:
         log.warning("%s could not be computed (%s); using the trivial bound there", what, failure)
         return None
@@ -409,8 +416,10 @@ def _solve_skipped_best_responses(result: OptimumBounds, product: ProductGame,
     for attempt in reversed(result.attempts[:-1]):
         if attempt.upper_by != "skipped":
             continue
+        # the solution's controller half starts the best response (the same array)
         upper = _bound_or_none(upper_bound_from_environment, product, attempt.solution.strategy,
-                               backend, f"the upper bound at {attempt.discounts}")
+                               backend, f"the upper bound at {attempt.discounts}",
+                               controller_strategy=attempt.solution.strategy)
         if upper is not None:
             attempt.upper, attempt.upper_by = upper, "best response"
             result.upper = np.fmin(result.upper, upper)
@@ -469,8 +478,10 @@ def optimum_bounds(
             log.info("bounds at %s do not meet; the upper bound is left to the next discounts",
                      discounts)
         elif upper is None:
+            # the solution's controller half (the same array) starts the best response
             upper = _bound_or_none(upper_bound_from_environment, product, solution.strategy,
-                                   upper_backend, f"the upper bound at {discounts}")
+                                   upper_backend, f"the upper bound at {discounts}",
+                                   controller_strategy=solution.strategy)
             upper, upper_by = (trivial, "failed") if upper is None else (upper, "best response")
         attempt = BoundsAttempt(discounts, solution, lower, upper, time.perf_counter() - started,
                                 upper_by)
