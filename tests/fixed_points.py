@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from deepcsrl.exact import q_values, solve_discounted
+from deepcsrl.exact import evaluate_strategy, q_values, solve_discounted
 from deepcsrl.games import CONTROLLER
 
 
@@ -39,3 +39,17 @@ def consistent_fixed_point(product, iterations=20000, tolerance=1e-13):
 def greedy_controller(product, q):
     strategy = np.where(product.action_mask, q, -np.inf).argmax(1)
     return np.where(product.owner == CONTROLLER, strategy, 0)
+
+
+def assert_optimal(product, solution, atol=1e-10):
+    """Both players' strategies achieve the best one-step look-ahead of the values, and the
+    values are those of the strategies."""
+    q = q_values(product, solution.values)
+    chosen = q[np.arange(product.num_states), solution.strategy]
+    controller = product.owner == CONTROLLER
+    best_max = np.where(product.action_mask, q, -np.inf).max(axis=1)
+    best_min = np.where(product.action_mask, q, np.inf).min(axis=1)
+    np.testing.assert_allclose(chosen[controller], best_max[controller], atol=atol)
+    np.testing.assert_allclose(chosen[~controller], best_min[~controller], atol=atol)
+    np.testing.assert_allclose(evaluate_strategy(product, solution.strategy), solution.values,
+                               atol=atol)

@@ -7,29 +7,15 @@ in fewer linear solves where improvements must travel across the product."""
 import numpy as np
 import pytest
 from case_studies import case_study
+from fixed_points import assert_optimal
 from random_games import random_game
 
-from deepcsrl.exact import evaluate_strategy, q_values, solve_discounted
+from deepcsrl.exact import solve_discounted
 from deepcsrl.exact.discounted import LOOKAHEAD
-from deepcsrl.games import CONTROLLER
 from deepcsrl.logic import translate
 from deepcsrl.product import Discounts, build_product
 
 FORMULAS = ["GF p & FG !q", "(GF p & FG q) | (FG p & GF q)", "F G p | G F q"]
-
-
-def assert_optimal(product, solution, atol=1e-10):
-    """Both players' strategies achieve the best one-step look-ahead of the values, and the
-    values are those of the strategies."""
-    q = q_values(product, solution.values)
-    chosen = q[np.arange(product.num_states), solution.strategy]
-    controller = product.owner == CONTROLLER
-    best_max = np.where(product.action_mask, q, -np.inf).max(axis=1)
-    best_min = np.where(product.action_mask, q, np.inf).min(axis=1)
-    np.testing.assert_allclose(chosen[controller], best_max[controller], atol=atol)
-    np.testing.assert_allclose(chosen[~controller], best_min[~controller], atol=atol)
-    np.testing.assert_allclose(evaluate_strategy(product, solution.strategy), solution.values,
-                               atol=atol)
 
 
 @pytest.mark.parametrize("seed", range(12))

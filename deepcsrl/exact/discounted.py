@@ -113,10 +113,24 @@ LOOKAHEAD = 10
 one-step switches). N = 10: 18 linear solves instead of 55; N = 20: see the README."""
 
 
+OPTIMISTIC_ROUNDS = 16
+"""Controller improvements of :func:`solve_discounted` that may answer an environment strategy
+improved only :data:`RESPONSE_SOLVES` times instead of its best response; after them (or once
+the controller has nothing to switch) the iteration is Hoffman–Karp's, which terminates."""
+
+RESPONSE_SOLVES = 2
+"""Evaluations of the environment's response per optimistic round (see :data:`OPTIMISTIC_ROUNDS`).
+N = 20 at the paper's discounts: 21 linear solves instead of 35, values within 6e-16; N = 10:
+13 instead of 18, and 20 instead of 38 at the tighter discounts. One evaluation a round makes the
+players chase each other (Pollatschek–Avi-Itzhak's iteration, which can cycle): at N = 10 it ran
+until the rounds ran out, 106 solves with 100 rounds."""
+
+
 def solve_discounted(product: ProductGame, tolerance: float = 1e-11, warm_sweeps: int = 100,
                      max_iterations: int = 10_000,
                      initial_strategy: np.ndarray | None = None,
-                     lookahead: int = LOOKAHEAD) -> DiscountedSolution:
+                     lookahead: int = LOOKAHEAD,
+                     optimistic_rounds: int = OPTIMISTIC_ROUNDS) -> DiscountedSolution:
     """Values and optimal strategies of the discounted game by strategy iteration.
 
     Each improvement step switches to the strategy greedy with respect to ``lookahead - 1``
@@ -127,6 +141,13 @@ def solve_discounted(product: ProductGame, tolerance: float = 1e-11, warm_sweeps
     linear solve. Where it finds no switch, the one-step switch is taken. Optimality is decided as
     in Hoffman–Karp: by the one-step test at exactly evaluated values, so the result is the same.
 
+    The environment's best response to each controller strategy is itself found by strategy
+    iteration, several linear solves a round. In the first ``optimistic_rounds`` rounds the
+    controller moves on after :data:`RESPONSE_SOLVES` of them (optimistic, in the manner of
+    modified policy iteration: early controller strategies are far from optimal, and so are the
+    exact answers to them); then the rounds are exact, so the iteration ends, and it ends only
+    where neither player can switch at exactly evaluated values — the same optimality test.
+
     Args:
         tolerance: an action replaces the current one only if it is better by more than this
             (guards against cycling on round-off).
@@ -134,6 +155,8 @@ def solve_discounted(product: ProductGame, tolerance: float = 1e-11, warm_sweeps
         initial_strategy: start from these strategies instead (e.g. the solution at other
             discounts); ``warm_sweeps`` is then ignored.
         lookahead: Bellman steps an improvement looks ahead, ≥ 1 (1: one-step switches).
+        optimistic_rounds: rounds whose environment response is cut short (0: Hoffman–Karp
+            throughout).
     """
     if lookahead < 1:
         raise ValueError(f"lookahead must be at least 1, got {lookahead}")
@@ -146,23 +169,34 @@ def solve_discounted(product: ProductGame, tolerance: float = 1e-11, warm_sweeps
     else:
         values = _sweep(bellman, np.zeros(P), warm_sweeps)
         strategy = bellman.greedy(bellman.q(values))
-    solves = 0
+    solves = rounds = 0
     while True:
         # environment: policy iteration for its best response to the controller's strategy
+        # (cut short in the optimistic rounds)
+        responses = 0
         while True:
             if solves >= max_iterations:
                 raise SolverError(f"strategy iteration did not converge in {solves} solves")
             values = evaluate_strategy(product, strategy, guess=values)
             solves += 1
+            responses += 1
             q = bellman.q(values)
-            better = _improvable(bellman, q, strategy, tolerance, controller_moves=False)
-            if not better.any():
+            answer = _improvable(bellman, q, strategy, tolerance, controller_moves=False)
+            if not answer.any() or (rounds < optimistic_rounds
+                                    and responses >= RESPONSE_SOLVES):
                 break
-            strategy = _improve(bellman, values, q, strategy, better, tolerance, lookahead,
+            strategy = _improve(bellman, values, q, strategy, answer, tolerance, lookahead,
                                 controller_moves=False)
         better = _improvable(bellman, q, strategy, tolerance, controller_moves=True)
         if not better.any():
-            break
+            if not answer.any():
+                break  # neither player switches at exactly evaluated values: optimal
+            # the controller is done against an unfinished response: finish it exactly
+            rounds = optimistic_rounds
+            strategy = _improve(bellman, values, q, strategy, answer, tolerance, lookahead,
+                                controller_moves=False)
+            continue
+        rounds += 1
         if time.perf_counter() - started > PROGRESS_AFTER_S:  # a long solve says where it is
             log.info("discounted solve of %s states: %d linear solves, %d controller states "
                      "switch, %.0f s", f"{P:,}", solves, int(better.sum()),
