@@ -71,6 +71,32 @@ def test_accurate_chain_solves_slow_components_and_what_leads_to_them():
                        rtol=1e-13)
 
 
+def test_components_ready_together_are_each_solved_as_they_need():
+    """Slow and fast cycles of several sizes side by side (ready in the same round, solved by
+    one factorization): every slow one by elimination, to the ulp; the fast ones by LU."""
+    rng = np.random.default_rng(8)
+    blocks, rewards, leaves, expected = [], [], [], []
+    for size, leak in [(2, 1e-12), (5, 0.3), (3, 1e-11), (40, 0.5), (7, 1e-13), (1, 0.2)]:
+        share = float(rng.uniform(0.1, 0.9))
+        stay, rhs, leave = slow_cycle(size, leak, share)
+        if size == 1:
+            stay[0, 0] = 1.0 - leak  # a self-loop, left w.p. ``leak``
+        blocks.append(stay)
+        rewards.append(rhs)
+        leaves.append(leave)
+        expected.append(np.full(size, share))
+    n = sum(len(r) for r in rewards)
+    chain = np.zeros((n, n))
+    at = 0
+    for stay in blocks:
+        chain[at:at + len(stay), at:at + len(stay)] = stay
+        at += len(stay)
+    reward, leave, expected = map(np.concatenate, (rewards, leaves, expected))
+    accurate = solve_chain(csr_matrix(chain), reward, leave=leave)
+    assert np.abs(accurate - expected).max() < 1e-14
+    assert np.abs(solve_chain(csr_matrix(chain), reward) - expected).max() > 1e-10
+
+
 def slow_trap(leak: float):
     """State 0 stays w.p. ``1 - leak`` whatever it plays and leaves to the target (1) or a sink
     (2): w.p. 1/2 each by action a, 0.6 / 0.4 by action b. The maximum is 0.6; b's gain over a

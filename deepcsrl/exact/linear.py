@@ -153,27 +153,44 @@ def _sent_outside(rows: csr_matrix, component: np.ndarray, own: np.ndarray) -> n
     return np.bincount(row_of_entry[out], weights=rows.data[out], minlength=rows.shape[0])
 
 
-def _solve_component_accurately(rows: csr_matrix, inside: np.ndarray, rhs: np.ndarray,
-                                leave: np.ndarray, component: np.ndarray) -> np.ndarray:
-    """One component of :func:`solve_chain`'s accurate mode: LU, and :func:`solve_absorbing`
-    where plays stay over :data:`SLOW_EXIT_STEPS` (told by the same factorization).
+def _solve_components_accurately(chain: csr_matrix, states: np.ndarray, sizes: np.ndarray,
+                                 rhs: np.ndarray, leave: np.ndarray,
+                                 component: np.ndarray) -> np.ndarray:
+    """Components of :func:`solve_chain`'s accurate mode that are ready together (no edges
+    between them): one LU of their block-diagonal system, and :func:`solve_absorbing` for each
+    component where plays stay over :data:`SLOW_EXIT_STEPS` (told by the same factorization).
+    One factorization for all, not one per component: at N = 25 a best response's accurate
+    evaluations met ~1,300 small components each, and solving them one by one in Python took
+    181 s of its 530.
 
     Args:
-        rows: ``[m, n]``: the chain's rows of the component's states. inside: ``int [m]``: their
-            columns. rhs: ``[m]``. leave: ``[m]``: each row's probability of leaving the chain.
-            component: ``int [n]``: every state's component.
+        chain: ``[n, n]``. states: ``int [m]``: the components' states, component by component.
+        sizes: ``int [c]``: how many of ``states`` each component has. rhs: ``[m]``. leave:
+            ``[m]``: each state's probability of leaving the chain. component: ``int [n]``:
+            every state's component.
+
+    Returns:
+        ``float64 [m]``: the values of ``states``.
     """
-    stay = rows[:, inside]
-    factors = splu((identity(inside.size, format="csc") - stay).tocsc())
-    steps = factors.solve(np.ones(inside.size))  # expected steps to leave, >= 1
-    if np.isfinite(steps).all() and 1.0 - 1e-9 <= steps.min() and steps.max() <= SLOW_EXIT_STEPS:
-        return factors.solve(rhs)  # short stays: LU is accurate
-    # long stays, or LU too inaccurate to tell; what a row sends outside the component goes
-    # to solved components or out of the chain
-    outside = _sent_outside(rows, component, component[inside])
-    dense = stay.toarray()
-    np.fill_diagonal(dense, 0.0)
-    return solve_absorbing(dense, rhs, leave + outside)
+    rows = chain[states]
+    stay = rows[:, states]
+    factors = splu((identity(states.size, format="csc") - stay).tocsc())
+    steps = factors.solve(np.ones(states.size))  # expected steps to leave, >= 1
+    values = factors.solve(rhs)
+    first = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    with np.errstate(invalid="ignore"):  # NaN steps: LU failed there, and the test fails too
+        fast = ((np.minimum.reduceat(steps, first) >= 1.0 - 1e-9)
+                & (np.maximum.reduceat(steps, first) <= SLOW_EXIT_STEPS)
+                & np.logical_and.reduceat(np.isfinite(steps), first))
+    # long stays, or LU too inaccurate to tell; what a row sends outside the component goes to
+    # solved components or out of the chain
+    for start, size in zip(first[~fast], sizes[~fast]):
+        own = slice(start, start + size)
+        outside = _sent_outside(rows[own], component, component[states[own]])
+        dense = stay[own, own].toarray()
+        np.fill_diagonal(dense, 0.0)
+        values[own] = solve_absorbing(dense, rhs[own], leave[own] + outside)
+    return values
 
 
 def solve_chain(chain: csr_matrix, reward: np.ndarray, guess: np.ndarray | None = None,
@@ -260,12 +277,11 @@ def _solve_by_components(chain: csr_matrix, reward: np.ndarray, guess: np.ndarra
         if leave is not None:  # components LU and elimination can take: one at a time
             small = multi[size[multi] <= ELIMINATION_UP_TO]
             multi = multi[size[multi] > ELIMINATION_UP_TO]
-            for c in small:
-                states = order[starts[c]:starts[c + 1]]
-                rows_ = chain[states]
-                x[states] = _solve_component_accurately(rows_, states,
-                                                        reward[states] + rows_ @ x,
-                                                        leave[states], component)
+            if small.size:
+                states = np.concatenate([order[starts[c]:starts[c + 1]] for c in small])
+                x[states] = _solve_components_accurately(
+                    chain, states, size[small], reward[states] + chain[states] @ x,
+                    leave[states], component)
         if multi.size:
             # Components ready in the same round have no edges between them (each one's
             # successors are all solved), so their joint system is block diagonal: one solve.
