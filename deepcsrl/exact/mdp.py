@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -17,7 +18,7 @@ from scipy.sparse.csgraph import connected_components
 
 from deepcsrl.errors import DeepCSRLError, SolverError
 from deepcsrl.exact import linear, storm
-from deepcsrl.exact.rows import all_last, row_max, sum_last
+from deepcsrl.exact.rows import all_last, row_max
 from deepcsrl.graphs import reachable
 
 log = logging.getLogger(__name__)
@@ -81,6 +82,19 @@ class MDP:
     @property
     def num_states(self) -> int:
         return int(self.mask.shape[0])
+
+    @cached_property
+    def expectation(self) -> csr_matrix:
+        """``[n·A, n]``: row ``p·A + a`` holds the successor probabilities of action ``a`` in
+        ``p`` (empty where unavailable), so that one sparse product gives every action's
+        expected value. Built once per MDP: policy iteration and its check take tens to hundreds
+        of such backups of the same MDP, and the gather of ``[n, A, K]`` values each time was
+        the larger part of a backup (N = 25: 90 ms)."""
+        n, A, K = self.successors.shape
+        used = (self.probabilities > 0) & self.mask[:, :, None]
+        pair = np.broadcast_to(np.arange(n * A).reshape(n, A, 1), (n, A, K))
+        return csr_matrix((self.probabilities[used], (pair[used], self.successors[used])),
+                          shape=(n * A, n))
 
     def edges(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(source, target)`` of every positive-probability edge of the allowed ``actions``."""
@@ -231,7 +245,7 @@ def _start_from(mdp: MDP, target: np.ndarray, hint: np.ndarray,
 
 def action_values(mdp: MDP, values: np.ndarray) -> np.ndarray:
     """``float64 [n, A]``: expected ``values`` after each action (``-inf`` where unavailable)."""
-    q = sum_last(mdp.probabilities * values[mdp.successors])
+    q = (mdp.expectation @ values).reshape(mdp.mask.shape)
     return np.where(mdp.mask, q, -np.inf)
 
 
@@ -288,9 +302,11 @@ def evaluate_reachability(mdp: MDP, strategy: np.ndarray, target: np.ndarray,
     where LU is not."""
     n = mdp.num_states
     values = target.astype(float)
-    played = np.zeros_like(mdp.mask)
-    played[np.arange(n), strategy] = True
-    stuck = ~can_reach(mdp, target, played & mdp.mask)
+    every = np.arange(n)
+    # the MDP with the played action only (a quarter of its edges)
+    played = MDP(mdp.successors[every, strategy][:, None],
+                 mdp.probabilities[every, strategy][:, None], mdp.mask[every, strategy][:, None])
+    stuck = ~can_reach(played, target)
     maybe = np.flatnonzero(~target & ~zero & ~stuck)
     if maybe.size == 0:
         return values

@@ -35,11 +35,3 @@ def all_last(values: np.ndarray) -> np.ndarray:
         out &= values[..., column]
     return out
 
-
-def sum_last(values: np.ndarray) -> np.ndarray:
-    """``values.sum(axis=-1)`` of a float array whose last axis is small (``>= 1``), added in
-    order (as numpy adds so few terms)."""
-    out = values[..., 0].copy()
-    for column in range(1, values.shape[-1]):
-        out += values[..., column]
-    return out
