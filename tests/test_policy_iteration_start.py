@@ -43,3 +43,29 @@ def test_the_start_keeps_the_hint_only_where_it_reaches_the_target():
                                   [0, 1, 0])
     values, _ = max_reachability(mdp, target, initial_strategy=np.array([0, 0, 0]))
     np.testing.assert_allclose(values, [1.0, 1.0, 1.0])
+
+
+def test_certification_and_best_response_started_from_a_discounted_solution_are_unchanged():
+    """On random games: the certified probability of a strategy and the best response to the
+    environment's, each solved natively from the discounted solution's other half, equal what
+    the default start gives."""
+    from random_games import random_game, random_strategy
+
+    from deepcsrl.exact import certified_probability, solve_discounted
+    from deepcsrl.exact.certify import best_response_probability
+    from deepcsrl.logic import translate
+    from deepcsrl.product import Discounts, build_product
+
+    rng = np.random.default_rng(21)
+    for formula in ("GF p & FG !q", "(GF p & FG q) | (FG p & GF q)", "F G p | G F q") * 3:
+        product = build_product(random_game(rng), translate(formula),
+                                Discounts(0.9, 0.99, 0.999))
+        solution = solve_discounted(product)
+        for strategy in (solution.strategy, random_strategy(rng, product)):
+            np.testing.assert_allclose(
+                certified_probability(product, strategy, backend="native",
+                                      environment_strategy=solution.strategy),
+                certified_probability(product, strategy, backend="native"), atol=1e-9)
+        np.testing.assert_allclose(
+            best_response_probability(product, strategy, controller_strategy=solution.strategy),
+            best_response_probability(product, strategy), atol=1e-9)

@@ -226,7 +226,8 @@ def environment_objective(product: ProductGame, strategy: np.ndarray,
 
 
 def certified_probability(product: ProductGame, strategy: np.ndarray,
-                          sources: np.ndarray | None = None, backend: str = "auto") -> np.ndarray:
+                          sources: np.ndarray | None = None, backend: str = "auto",
+                          environment_strategy: np.ndarray | None = None) -> np.ndarray:
     """Worst-case probability of satisfying the formula under a controller strategy.
 
     Args:
@@ -240,6 +241,9 @@ def certified_probability(product: ProductGame, strategy: np.ndarray,
             product.
         backend: how the environment's maximal reachability is solved
             (:data:`deepcsrl.exact.mdp.BACKENDS`).
+        environment_strategy: ``int [P]``, e.g. the environment's half of the discounted
+            solution ``strategy`` comes from: where it applies it starts native policy
+            iteration (the result is the same; N = 20: see :func:`optimum_bounds`).
 
     Returns:
         ``float64 [P]``: from each product state, the minimum over all environment strategies
@@ -247,7 +251,8 @@ def certified_probability(product: ProductGame, strategy: np.ndarray,
         states not reachable from ``sources``.
     """
     mdp, target, keep = environment_objective(product, strategy, sources)
-    environment_wins = max_reachability_values(mdp, target, backend)
+    start = None if environment_strategy is None else np.asarray(environment_strategy)[keep]
+    environment_wins = max_reachability_values(mdp, target, backend, initial_strategy=start)
     certified = np.full(product.num_states, np.nan)
     certified[keep] = np.clip(1.0 - environment_wins, 0.0, 1.0)
     return certified
@@ -465,8 +470,10 @@ def optimum_bounds(
         # warm start: the previous discounts' strategies are usually nearly optimal here too
         solution = solve_discounted(product, initial_strategy=None if result is None
                                     else result.attempts[-1].solution.strategy)
+        # the solution's environment half (the same array) starts the certification's solve
         lower = _bound_or_none(certified_probability, product, solution.strategy, backend,
-                               f"the lower bound at {discounts}")
+                               f"the lower bound at {discounts}",
+                               environment_strategy=solution.strategy)
         lower = np.where(product.is_dummy, np.nan, 0.0 if lower is None else lower)
         # Where the lower bound is already the optimum, a few backups prove it: no solve.
         upper, upper_by = proven_upper_bound(product, solution.strategy, lower,
