@@ -53,3 +53,9 @@ def assert_optimal(product, solution, atol=1e-10):
     np.testing.assert_allclose(chosen[~controller], best_min[~controller], atol=atol)
     np.testing.assert_allclose(evaluate_strategy(product, solution.strategy), solution.values,
                                atol=atol)
+
+
+def assert_same_solution(product, solution, reference, atol=1e-10):
+    """``solution`` has ``reference``'s values and strategies optimal for both players."""
+    np.testing.assert_allclose(solution.values, reference.values, atol=atol)
+    assert_optimal(product, solution, atol)

@@ -7,7 +7,7 @@ in fewer linear solves where improvements must travel across the product."""
 import numpy as np
 import pytest
 from case_studies import case_study
-from fixed_points import assert_optimal
+from fixed_points import assert_same_solution
 from random_games import random_game
 
 from deepcsrl.exact import solve_discounted
@@ -27,8 +27,7 @@ def test_lookahead_gives_hoffman_karps_values_on_random_games(seed):
     one_step = solve_discounted(product, lookahead=1)
     for lookahead in (2, LOOKAHEAD, 50):
         ahead = solve_discounted(product, lookahead=lookahead)
-        np.testing.assert_allclose(ahead.values, one_step.values, atol=1e-10)
-        assert_optimal(product, ahead)
+        assert_same_solution(product, ahead, one_step)
 
 
 @pytest.mark.parametrize("case", ["robust", "adversary"])
@@ -37,8 +36,7 @@ def test_lookahead_solves_the_case_studies_in_fewer_linear_solves(case):
     product = build_product(game, translate(formula))  # the paper's discounts
     one_step = solve_discounted(product, lookahead=1)
     ahead = solve_discounted(product)
-    np.testing.assert_allclose(ahead.values, one_step.values, atol=1e-10)
-    assert_optimal(product, ahead)
+    assert_same_solution(product, ahead, one_step)
     assert ahead.iterations <= one_step.iterations
     if case == "adversary":  # 28 → 20 when this was written (N = 10: 55 → 18)
         assert ahead.iterations < one_step.iterations

@@ -7,7 +7,7 @@ value-iteration and from given starts, and on both case studies."""
 import numpy as np
 import pytest
 from case_studies import case_study
-from fixed_points import assert_optimal
+from fixed_points import assert_same_solution
 from random_games import random_game
 
 from deepcsrl.exact import solve_discounted
@@ -29,8 +29,7 @@ def test_optimistic_rounds_give_hoffman_karps_values_on_random_games(seed):
         for initial in (None, start):
             optimistic = solve_discounted(product, optimistic_rounds=rounds,
                                           initial_strategy=initial)
-            np.testing.assert_allclose(optimistic.values, exact.values, atol=1e-10)
-            assert_optimal(product, optimistic)
+            assert_same_solution(product, optimistic, exact)
 
 
 @pytest.mark.parametrize("case", ["robust", "adversary"])
@@ -39,5 +38,4 @@ def test_optimistic_rounds_solve_the_case_studies(case):
     product = build_product(game, translate(formula))  # the paper's discounts
     exact = solve_discounted(product, optimistic_rounds=0)
     optimistic = solve_discounted(product)
-    np.testing.assert_allclose(optimistic.values, exact.values, atol=1e-10)
-    assert_optimal(product, optimistic)
+    assert_same_solution(product, optimistic, exact)
