@@ -274,7 +274,7 @@ def _solve_by_components(chain: csr_matrix, reward: np.ndarray, guess: np.ndarra
                 going = leave[states] + _sent_outside(rows_, component, component[states])
             x[states] = (reward[states] + inflow) / going
         multi = ready[size[ready] > 1]
-        if leave is not None:  # components LU and elimination can take: one at a time
+        if leave is not None:  # components LU and elimination can take: together, apart
             small = multi[size[multi] <= ELIMINATION_UP_TO]
             multi = multi[size[multi] > ELIMINATION_UP_TO]
             if small.size:

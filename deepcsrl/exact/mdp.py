@@ -356,8 +356,8 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
 
     The first strategy moves closer to the target (so it reaches target or a zero state almost
     surely and its linear system is non-singular); strict improvements keep that property in
-    exact arithmetic. ``initial_strategy`` (``int [n]``, e.g. a discounted game's solution, which
-    is nearly optimal here) replaces it wherever it is available and has a path to the target
+    exact arithmetic. ``initial_strategy`` (``int [n]``, e.g. a discounted game's solution)
+    replaces it wherever it is available and has a path to the target
     (:func:`_start_from`): fewer iterations (N = 20's best response: 18 instead of 22), the
     same result. In floating point, switches on gains at the ``tolerance`` can close loops that
     leave the undecided states only with probability ~10^-12 per step (seen on N = 20 products:
