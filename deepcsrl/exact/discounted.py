@@ -120,7 +120,7 @@ the controller has nothing to switch) the iteration is Hoffman–Karp's, which t
 
 RESPONSE_SOLVES = 2
 """Evaluations of the environment's response per optimistic round (see :data:`OPTIMISTIC_ROUNDS`).
-N = 20 at the paper's discounts: 21 linear solves instead of 35, values within 6e-16; N = 10:
+N = 20 at the paper's discounts: 16 linear solves instead of 35, values within 6e-16; N = 10:
 13 instead of 18, and 20 instead of 38 at the tighter discounts. One evaluation a round makes the
 players chase each other (Pollatschek–Avi-Itzhak's iteration, which can cycle): at N = 10 it ran
 until the rounds ran out, 106 solves with 100 rounds."""

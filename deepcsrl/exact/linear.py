@@ -153,7 +153,7 @@ def _sent_outside(rows: csr_matrix, component: np.ndarray, own: np.ndarray) -> n
     return np.bincount(row_of_entry[out], weights=rows.data[out], minlength=rows.shape[0])
 
 
-def _solve_components_accurately(chain: csr_matrix, states: np.ndarray, sizes: np.ndarray,
+def _solve_components_accurately(rows: csr_matrix, states: np.ndarray, sizes: np.ndarray,
                                  rhs: np.ndarray, leave: np.ndarray,
                                  component: np.ndarray) -> np.ndarray:
     """Components of :func:`solve_chain`'s accurate mode that are ready together (no edges
@@ -164,15 +164,14 @@ def _solve_components_accurately(chain: csr_matrix, states: np.ndarray, sizes: n
     181 s of its 530.
 
     Args:
-        chain: ``[n, n]``. states: ``int [m]``: the components' states, component by component.
-        sizes: ``int [c]``: how many of ``states`` each component has. rhs: ``[m]``. leave:
-            ``[m]``: each state's probability of leaving the chain. component: ``int [n]``:
-            every state's component.
+        rows: ``[m, n]``: the chain's rows of ``states``. states: ``int [m]``: the components'
+            states, component by component. sizes: ``int [c]``: how many of ``states`` each
+            component has. rhs: ``[m]``. leave: ``[m]``: each state's probability of leaving
+            the chain. component: ``int [n]``: every state's component.
 
     Returns:
         ``float64 [m]``: the values of ``states``.
     """
-    rows = chain[states]
     stay = rows[:, states]
     factors = splu((identity(states.size, format="csc") - stay).tocsc())
     steps = factors.solve(np.ones(states.size))  # expected steps to leave, >= 1
@@ -274,14 +273,15 @@ def _solve_by_components(chain: csr_matrix, reward: np.ndarray, guess: np.ndarra
                 going = leave[states] + _sent_outside(rows_, component, component[states])
             x[states] = (reward[states] + inflow) / going
         multi = ready[size[ready] > 1]
-        if leave is not None:  # components LU and elimination can take: together, apart
+        if leave is not None:  # components elimination can take: one LU, elimination if slow
             small = multi[size[multi] <= ELIMINATION_UP_TO]
             multi = multi[size[multi] > ELIMINATION_UP_TO]
             if small.size:
                 states = np.concatenate([order[starts[c]:starts[c + 1]] for c in small])
+                rows_ = chain[states]
                 x[states] = _solve_components_accurately(
-                    chain, states, size[small], reward[states] + chain[states] @ x,
-                    leave[states], component)
+                    rows_, states, size[small], reward[states] + rows_ @ x, leave[states],
+                    component)
         if multi.size:
             # Components ready in the same round have no edges between them (each one's
             # successors are all solved), so their joint system is block diagonal: one solve.

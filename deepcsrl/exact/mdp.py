@@ -103,15 +103,24 @@ class MDP:
         return flat // (used.shape[1] * used.shape[2]), self.successors.reshape(-1)[flat]
 
     def stays_within(self, actions: np.ndarray, label: np.ndarray,
-                     rows: np.ndarray | None = None) -> np.ndarray:
+                     own: np.ndarray | None = None) -> np.ndarray:
         """``bool [n, A]``: every successor of the action has the same ``label`` as its source
-        (``label < 0`` means outside everything). With ``rows`` (state indices), ``actions`` is
-        ``bool [len(rows), A]`` of those states and so is the result; ``label`` stays ``[n]``."""
-        successors, probabilities = ((self.successors, self.probabilities) if rows is None else
-                                     (self.successors[rows], self.probabilities[rows]))
-        own = label if rows is None else label[rows]
-        same = (label[successors] == own[:, None, None]) | (probabilities <= 0)
+        (``label < 0`` means outside everything). ``own`` (default ``label``) is the label of
+        this MDP's states where they are rows of a larger one whose states ``label`` labels
+        (successors keep the larger MDP's numbering, as in :func:`end_components`)."""
+        own = label if own is None else own
+        same = (label[self.successors] == own[:, None, None]) | (self.probabilities <= 0)
         return actions & all_last(same) & (own >= 0)[:, None]
+
+    def playing(self, strategy: np.ndarray) -> MDP:
+        """The MDP with one action per state, ``strategy``'s (``int [n]``); a state whose action
+        is unavailable or out of range has none."""
+        every = np.arange(self.num_states)
+        valid = (strategy >= 0) & (strategy < self.mask.shape[1])
+        action = np.where(valid, strategy, 0)
+        return MDP(self.successors[every, action][:, None],
+                   self.probabilities[every, action][:, None],
+                   (valid & self.mask[every, action])[:, None])
 
 
 def end_components(mdp: MDP, allowed: np.ndarray, actions: np.ndarray | None = None):
@@ -148,7 +157,7 @@ def end_components(mdp: MDP, allowed: np.ndarray, actions: np.ndarray | None = N
         _, scc = connected_components(graph, directed=True, connection="strong")
         fresh = np.where(kept.any(axis=1), label.max() + 1 + scc, -1)  # new ids, never reused
         label[todo] = fresh
-        staying = mdp.stays_within(kept, label, rows=todo)
+        staying = sub.stays_within(kept, label, own=fresh)
         actions[todo] = staying
         changed = (staying != kept).any(axis=1) & (fresh >= 0)
         todo = todo[np.isin(fresh, np.unique(fresh[changed]))]
@@ -235,11 +244,8 @@ def _start_from(mdp: MDP, target: np.ndarray, hint: np.ndarray,
     proper: a state that keeps ``hint`` reaches the target through states that keep it too, and
     one that does not comes one step closer with positive probability."""
     hint = np.asarray(hint, dtype=np.int64)
-    available = (hint >= 0) & (hint < mdp.mask.shape[1])
-    available[available] = mdp.mask[np.flatnonzero(available), hint[available]]
-    played = np.zeros_like(mdp.mask)
-    played[np.flatnonzero(available), hint[available]] = True
-    keeps = available & can_reach(mdp, target, played)
+    played = mdp.playing(hint)
+    keeps = played.mask[:, 0] & can_reach(played, target)
     return np.where(keeps, hint, closer)
 
 
@@ -302,11 +308,7 @@ def evaluate_reachability(mdp: MDP, strategy: np.ndarray, target: np.ndarray,
     where LU is not."""
     n = mdp.num_states
     values = target.astype(float)
-    every = np.arange(n)
-    # the MDP with the played action only (a quarter of its edges)
-    played = MDP(mdp.successors[every, strategy][:, None],
-                 mdp.probabilities[every, strategy][:, None], mdp.mask[every, strategy][:, None])
-    stuck = ~can_reach(played, target)
+    stuck = ~can_reach(mdp.playing(strategy), target)  # a quarter of the MDP's edges
     maybe = np.flatnonzero(~target & ~zero & ~stuck)
     if maybe.size == 0:
         return values

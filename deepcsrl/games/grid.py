@@ -112,8 +112,10 @@ class GridGame:
         a scan of every state per call took 7 ms each at N = 20 (18 s of ``solve.py``)."""
         controller = np.flatnonzero(self.game.owner == CONTROLLER)
         cells = np.concatenate([self.robot_cell[controller], self.adversary_cell[controller]], 1)
-        # the lowest state with those cells wins, as the scan this replaces returned
-        return {tuple(key): int(s) for key, s in reversed(list(zip(cells.tolist(), controller)))}
+        lookup: dict[tuple[int, int, int, int], int] = {}
+        for key, s in zip(map(tuple, cells.tolist()), controller.tolist()):
+            lookup.setdefault(key, s)  # the lowest state with those cells, as a scan returns
+        return lookup
 
     def state(self, robot, adversary=None) -> int:
         """The controller state with the robot (and the adversary) in the given cells."""
