@@ -86,3 +86,22 @@ def test_unknown_shipped_map_and_missing_file(tmp_path):
         load_map("nonexistent")
     with pytest.raises(GameError, match="cannot read map file"):
         load_map(tmp_path / "missing.yaml")
+
+
+def test_a_users_map_takes_either_dynamics_from_the_default_game_config(tmp_path):
+    # README's "your own map" overrides, on top of the default game (robust's config): the
+    # adversary's start must be an option there too, not a Hydra "not in struct" error
+    from deepcsrl.configs import compose
+    from deepcsrl.experiment import ConfigError, build_grid_game
+
+    path = tmp_path / "tiny.yaml"
+    path.write_text(GOOD)
+    mine = [f"game.map={path}", "game.start=[1,0]"]
+    robust = build_grid_game(compose(mine).game)
+    assert robust.dynamics == "robust" and robust.game.start == robust.state((1, 0))
+    adversary = build_grid_game(compose([*mine, "game.dynamics=adversary",
+                                         "game.adversary_start=[0,1]"]).game)
+    assert adversary.dynamics == "adversary"
+    assert adversary.game.start == adversary.state((1, 0), (0, 1))
+    with pytest.raises(ConfigError, match="game.dynamics=adversary needs game.adversary_start"):
+        build_grid_game(compose([*mine, "game.dynamics=adversary"]).game)
