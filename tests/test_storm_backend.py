@@ -124,3 +124,43 @@ def test_storm_past_its_time_limit_gives_way_to_native(monkeypatch):
     with pytest.raises(SolverError, match="took longer than 0 s"):
         max_reachability_values(mdp, target, "storm")
     np.testing.assert_allclose(max_reachability_values(mdp, target, "auto"), exact, atol=1e-12)
+
+
+def test_restricted_certifications_try_native_first_and_fall_back_to_storm(monkeypatch, caplog):
+    import deepcsrl.exact.mdp as mdp_module
+
+    rng = np.random.default_rng(11)
+    product = build_product(random_game(rng), translate("GF p & FG !q"))
+    strategy = random_strategy(rng, product)
+    whole = certified_probability(product, strategy, backend="native")
+    calls = []
+
+    def storm_called(mdp, target):
+        calls.append("storm")
+        return storm_solve(mdp, target)
+
+    def native_called(*args, **kwargs):
+        calls.append("native")
+        return native_solve(*args, **kwargs)
+
+    storm_solve, native_solve = storm_backend.max_reachability, mdp_module.max_reachability
+    monkeypatch.setattr(storm_backend, "max_reachability", storm_called)
+    monkeypatch.setattr(mdp_module, "max_reachability", native_called)
+    sources = [product.start]
+    restricted = certified_probability(product, strategy, sources, backend="auto")
+    assert calls == ["native"]  # a run's evaluation: native policy iteration alone
+    assert restricted[product.start] == pytest.approx(whole[product.start], abs=1e-12)
+    calls.clear()
+    certified_probability(product, strategy, backend="auto")
+    assert calls == ["storm"]  # the whole product (the optimum's): Storm first
+
+    def native_fails(*args, **kwargs):
+        calls.append("native")
+        raise SolverError("policy iteration gave up")
+
+    monkeypatch.setattr(mdp_module, "max_reachability", native_fails)
+    calls.clear()
+    with caplog.at_level(logging.WARNING, logger="deepcsrl.exact.mdp"):
+        fallback = certified_probability(product, strategy, sources, backend="auto")
+    assert calls == ["native", "storm"] and "solving by Storm instead" in caplog.text
+    assert fallback[product.start] == pytest.approx(whole[product.start], abs=1e-10)

@@ -240,7 +240,14 @@ def certified_probability(product: ProductGame, strategy: np.ndarray,
             what makes certification cheap when the strategy keeps to a small part of a large
             product.
         backend: how the environment's maximal reachability is solved
-            (:data:`deepcsrl.exact.mdp.BACKENDS`).
+            (:data:`deepcsrl.exact.mdp.BACKENDS`). With ``auto`` and ``sources`` given, native
+            policy iteration goes first and Storm answers where it gives up; without
+            ``sources``, Storm first. Measured at N = 20 (``scripts/bench_certify.py``, session
+            28): learned and random strategies restricted to the evaluated states, 21 of them,
+            162 s native against 250 s Storm first (at most 14 s against 62 s: Storm's value
+            iteration stalls on some until its time limit); the optimum's whole-product
+            certifications of discounted-optimal strategies, Storm ~4–19 s against native
+            13–76 s.
         environment_strategy: ``int [P]``, e.g. the environment's half of the discounted
             solution ``strategy`` comes from: where it applies it starts native policy
             iteration (the result is the same; N = 20: see :func:`optimum_bounds`).
@@ -252,7 +259,8 @@ def certified_probability(product: ProductGame, strategy: np.ndarray,
     """
     mdp, target, keep = environment_objective(product, strategy, sources)
     start = None if environment_strategy is None else np.asarray(environment_strategy)[keep]
-    environment_wins = max_reachability_values(mdp, target, backend, initial_strategy=start)
+    environment_wins = max_reachability_values(mdp, target, backend, initial_strategy=start,
+                                               native_first=sources is not None)
     certified = np.full(product.num_states, np.nan)
     certified[keep] = np.clip(1.0 - environment_wins, 0.0, 1.0)
     return certified

@@ -57,7 +57,9 @@ BACKENDS = ("auto", "storm", "native")
 """How :func:`max_reachability_values` solves: ``storm`` (Storm's optimistic value iteration,
 :mod:`deepcsrl.exact.storm`), ``native`` (:func:`max_reachability`, policy iteration with sparse
 linear solves), ``auto`` (Storm when stormpy is installed, native otherwise and where Storm gives
-up: its time or iteration limit, or bounds that do not meet)."""
+up: its time or iteration limit, or bounds that do not meet; for certifications restricted to
+what a strategy reaches from given states, a run's evaluations, native first and Storm where it
+gives up: see :func:`~deepcsrl.exact.certify.certified_probability`)."""
 
 
 def check_backend(backend: str) -> str:
@@ -329,15 +331,25 @@ def evaluate_reachability(mdp: MDP, strategy: np.ndarray, target: np.ndarray,
 
 
 def max_reachability_values(mdp: MDP, target: np.ndarray, backend: str = "auto",
-                            initial_strategy: np.ndarray | None = None) -> np.ndarray:
+                            initial_strategy: np.ndarray | None = None,
+                            native_first: bool = False) -> np.ndarray:
     """Maximal probability of reaching ``target`` (``bool [n]``) from every state, ``float64
     [n]``, by the ``backend`` (see :data:`BACKENDS`; the two agree to ~1e-12, tested);
     ``initial_strategy`` starts native policy iteration (:func:`max_reachability`).
+    ``native_first`` turns ``auto``'s order round: native policy iteration first, Storm where it
+    gives up (a run's certifications of learned strategies, see
+    :func:`~deepcsrl.exact.certify.certified_probability`).
 
     Raises:
-        SolverError: the backend could not compute it (``auto`` tries native after Storm).
+        SolverError: the backend could not compute it (``auto`` tries the other after the first).
     """
     check_backend(backend)
+    if backend == "auto" and native_first and storm.available():
+        try:
+            return max_reachability(mdp, target, initial_strategy=initial_strategy)[0]
+        except SolverError as failure:
+            log.warning("%s; solving by Storm instead", failure)
+            return storm.max_reachability(mdp, target)
     if backend == "storm" or (backend == "auto" and storm.available()):
         try:
             return storm.max_reachability(mdp, target)
