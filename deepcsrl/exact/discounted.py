@@ -20,7 +20,7 @@ from scipy.sparse import csr_matrix
 
 from deepcsrl.errors import SolverError
 from deepcsrl.exact import linear
-from deepcsrl.exact.rows import row_max, row_min
+from deepcsrl.exact.rows import row_max
 from deepcsrl.games.game import CONTROLLER
 from deepcsrl.product import ProductGame
 
@@ -53,12 +53,19 @@ class DiscountedSolution:
 
 def q_values(product: ProductGame, values: np.ndarray) -> np.ndarray:
     """``float64 [P, A*]`` one-step look-ahead of ``values`` (``nan`` where unavailable)."""
-    return _Bellman(product).q(values)
+    bellman = _Bellman(product)
+    return bellman.q(bellman.signed(values))
 
 
 class _Bellman:
     """The game's one-step look-ahead with its arrays laid out once, for repeated use.
 
+    It works in the controller's terms at every state: ``signed = σ·Q`` with σ = +1 at the
+    controller's states and −1 at the environment's, and −∞ where an action is unavailable, so
+    both players' best is a row maximum and their greedy action an argmax, and a backup is one
+    sparse product and one multiply-add, with no masks per call (N = 20: a backup and its best
+    ~2× faster than masking ``Q`` with NaN and ±∞ for each player). Negation is exact, so
+    values, switches and ties are those of the masked form bit for bit.
     The expectation over successors is one sparse product with ``expected [P·A*, P]``: 4.3×
     faster at N = 10 than a gather of ``[P, A*, K]`` values, once the matrix is built.
     """
@@ -70,25 +77,33 @@ class _Bellman:
         self.expected = csr_matrix((product.probabilities[used],
                                     (pair[used], product.successors[used])), shape=(P * A, P))
         states, actions = np.arange(P)[:, None], np.arange(A)[None, :]
-        self.reward, self.discount = product.reward_discount(states, actions)
+        reward, discount = product.reward_discount(states, actions)
         self.mask = product.action_mask
         self.controller = product.owner == CONTROLLER
+        self.sign = np.where(self.controller, 1.0, -1.0)
+        # σ·(R + Γ·E) = σR + σΓ·E, with −∞ for unavailable actions in the constant term
+        self.signed_reward = np.where(self.mask, self.sign[:, None] * reward, -np.inf)
+        self.signed_discount = np.where(self.mask, self.sign[:, None] * discount, 0.0)
         self.shape = (P, A)
 
-    def q(self, values: np.ndarray) -> np.ndarray:
-        """``float64 [P, A*]``, ``nan`` where unavailable."""
-        expected = (self.expected @ values).reshape(self.shape)
-        return np.where(self.mask, self.reward + self.discount * expected, np.nan)
+    def signed(self, values: np.ndarray) -> np.ndarray:
+        """``float64 [P, A*]``: ``σ·Q`` of ``values``, ``−∞`` where unavailable."""
+        signed = (self.expected @ values).reshape(self.shape)
+        signed *= self.signed_discount
+        signed += self.signed_reward
+        return signed
 
-    def best(self, q: np.ndarray) -> np.ndarray:
+    def q(self, signed: np.ndarray) -> np.ndarray:
+        """``float64 [P, A*]``: ``Q`` itself, ``nan`` where unavailable."""
+        return np.where(self.mask, self.sign[:, None] * signed, np.nan)
+
+    def best(self, signed: np.ndarray) -> np.ndarray:
         """``[P]``: max over available actions at controller states, min at the environment's."""
-        return np.where(self.controller, row_max(np.where(self.mask, q, -np.inf)),
-                        row_min(np.where(self.mask, q, np.inf)))
+        return self.sign * row_max(signed)
 
-    def greedy(self, q: np.ndarray) -> np.ndarray:
-        """``int64 [P]``: an action achieving :meth:`best` at each state."""
-        return np.where(self.controller, np.where(self.mask, q, -np.inf).argmax(axis=1),
-                        np.where(self.mask, q, np.inf).argmin(axis=1))
+    def greedy(self, signed: np.ndarray) -> np.ndarray:
+        """``int64 [P]``: an action achieving :meth:`best` at each state (the first one)."""
+        return signed.argmax(axis=1)
 
 
 def evaluate_strategy(product: ProductGame, strategy: np.ndarray,
@@ -168,7 +183,7 @@ def solve_discounted(product: ProductGame, tolerance: float = 1e-11, warm_sweeps
         values = None
     else:
         values = _sweep(bellman, np.zeros(P), warm_sweeps)
-        strategy = bellman.greedy(bellman.q(values))
+        strategy = bellman.greedy(bellman.signed(values))
     solves = rounds = 0
     while True:
         # environment: policy iteration for its best response to the controller's strategy
@@ -180,67 +195,65 @@ def solve_discounted(product: ProductGame, tolerance: float = 1e-11, warm_sweeps
             values = evaluate_strategy(product, strategy, guess=values)
             solves += 1
             responses += 1
-            q = bellman.q(values)
-            answer = _improvable(bellman, q, strategy, tolerance, controller_moves=False)
+            signed = bellman.signed(values)
+            answer = _improvable(bellman, signed, strategy, tolerance, controller_moves=False)
             if not answer.any() or (rounds < optimistic_rounds
                                     and responses >= RESPONSE_SOLVES):
                 break
-            strategy = _improve(bellman, values, q, strategy, answer, tolerance, lookahead,
-                                controller_moves=False)
-        better = _improvable(bellman, q, strategy, tolerance, controller_moves=True)
+            strategy = _improve(bellman, values, signed, strategy, answer, tolerance,
+                                lookahead, controller_moves=False)
+        better = _improvable(bellman, signed, strategy, tolerance, controller_moves=True)
         if not better.any():
             if not answer.any():
                 break  # neither player switches at exactly evaluated values: optimal
             # the controller is done against an unfinished response: finish it exactly
             rounds = optimistic_rounds
-            strategy = _improve(bellman, values, q, strategy, answer, tolerance, lookahead,
-                                controller_moves=False)
+            strategy = _improve(bellman, values, signed, strategy, answer, tolerance,
+                                lookahead, controller_moves=False)
             continue
         rounds += 1
         if time.perf_counter() - started > PROGRESS_AFTER_S:  # a long solve says where it is
             log.info("discounted solve of %s states: %d linear solves, %d controller states "
                      "switch, %.0f s", f"{P:,}", solves, int(better.sum()),
                      time.perf_counter() - started)
-        strategy = _improve(bellman, values, q, strategy, better, tolerance, lookahead,
+        strategy = _improve(bellman, values, signed, strategy, better, tolerance, lookahead,
                             controller_moves=True)
-    residual = float(np.abs(bellman.best(q) - values).max())
-    return DiscountedSolution(values=values, q_values=q, strategy=strategy, iterations=solves,
+    residual = float(np.abs(bellman.best(signed) - values).max())
+    return DiscountedSolution(values=values, q_values=bellman.q(signed), strategy=strategy,
+                              iterations=solves,
                               residual=residual, seconds=time.perf_counter() - started)
 
 
-def _improvable(bellman: _Bellman, q: np.ndarray, strategy: np.ndarray, tolerance: float,
+def _improvable(bellman: _Bellman, signed: np.ndarray, strategy: np.ndarray, tolerance: float,
                 controller_moves: bool) -> np.ndarray:
     """``bool [P]``: the moving player's states where some action beats ``strategy`` by more
-    than ``tolerance`` under ``q``."""
-    current = q[np.arange(len(strategy)), strategy]
-    if controller_moves:
-        return bellman.controller & (row_max(np.where(bellman.mask, q, -np.inf))
-                                     > current + tolerance)
-    return ~bellman.controller & (row_min(np.where(bellman.mask, q, np.inf))
-                                  < current - tolerance)
+    than ``tolerance`` under ``signed`` (:meth:`_Bellman.signed`: better is larger for both)."""
+    current = signed[np.arange(len(strategy)), strategy]
+    mover = bellman.controller if controller_moves else ~bellman.controller
+    return mover & (row_max(signed) > current + tolerance)
 
 
-def _improve(bellman: _Bellman, values: np.ndarray, q: np.ndarray, strategy: np.ndarray,
+def _improve(bellman: _Bellman, values: np.ndarray, signed: np.ndarray, strategy: np.ndarray,
              one_step: np.ndarray, tolerance: float, lookahead: int,
              controller_moves: bool) -> np.ndarray:
     """The moving player's improved strategy: greedy after ``lookahead - 1`` sweeps from the
     evaluated ``values`` (the other player's moves: the game's operator when the controller
     improves — the environment answers best — and ``strategy`` fixed when the environment does),
     switching only where that beats ``strategy`` by more than ``tolerance``; the one-step
-    switches ``one_step`` (under ``q``) where the sweeps find none."""
+    switches ``one_step`` (under ``signed``) where the sweeps find none."""
     rows = np.arange(len(strategy))
     if lookahead > 1:
         ahead = values
         for _ in range(lookahead - 1):
-            swept = bellman.q(ahead)
+            swept = bellman.signed(ahead)
             ahead = bellman.best(swept)
-            if not controller_moves:  # the controller keeps its strategy
+            if not controller_moves:  # the controller keeps its strategy (σ = 1 there)
                 ahead = np.where(bellman.controller, swept[rows, strategy], ahead)
-        swept = bellman.q(ahead)
+        swept = bellman.signed(ahead)
         better = _improvable(bellman, swept, strategy, tolerance, controller_moves)
         if better.any():
             return np.where(better, bellman.greedy(swept), strategy)
-    return np.where(one_step, bellman.greedy(q), strategy)
+    return np.where(one_step, bellman.greedy(signed), strategy)
 
 
 def value_iteration(product: ProductGame, sweeps: int,
@@ -253,5 +266,5 @@ def value_iteration(product: ProductGame, sweeps: int,
 def _sweep(bellman: _Bellman, values: np.ndarray, sweeps: int) -> np.ndarray:
     """``sweeps`` applications of the game's Bellman operator to ``values`` (not modified)."""
     for _ in range(sweeps):
-        values = bellman.best(bellman.q(values))
+        values = bellman.best(bellman.signed(values))
     return values
