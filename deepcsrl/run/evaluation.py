@@ -28,6 +28,7 @@ from deepcsrl.exact.diagnose import diagnose_strategy
 from deepcsrl.experiment import Setup, evaluated_states, grid_mean, grid_table
 from deepcsrl.processes import Parcel
 from deepcsrl.product import ProductGame
+from deepcsrl.threads import limit_blas_threads
 
 log = logging.getLogger("deepcsrl.training")
 
@@ -153,6 +154,9 @@ _WORKER_EVALUATOR: Evaluator | None = None
 def _start_worker(parcel: Parcel) -> None:
     global _WORKER_EVALUATOR
     _WORKER_EVALUATOR = parcel.open()
+    # one BLAS thread: the worker shares the cores with the learner by design, and BLAS pools
+    # of one thread per core wait for each other there (deepcsrl.threads)
+    limit_blas_threads(1)
     # Ctrl-C goes to the whole process group: the train loop stops and asks for what is
     # pending, so the worker must live on to answer
     signal.signal(signal.SIGINT, signal.SIG_IGN)
