@@ -6,7 +6,7 @@ thousand (BiCGSTAB's dot products and norms on 10^5-state vectors), and where an
 process shares the cores — the learner beside a certification worker, a second run, a test
 suite — those threads wait for each other: the N = 20 optimum's best response took 129 s with
 the default pools beside two training runs and 53 s with one thread (21 s alone; session 29,
-``README``'s Tests and the exact section). :mod:`threadpoolctl`, the library scikit-learn uses
+README, "Certification beside learning"). :mod:`threadpoolctl`, the library scikit-learn uses
 for the same job, sets the pools' sizes at run time.
 """
 

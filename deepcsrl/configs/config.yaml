@@ -40,9 +40,10 @@ solve:
 exact:
   # How certifications solve maximal reachability in MDPs: storm (stormpy >= 2, optimistic value
   # iteration, answers accepted only with Storm's own bounds within 1e-10: seconds at N = 20),
-  # native (policy iteration with sparse linear solves: minutes at N = 20), auto (storm when
-  # stormpy is installed; native otherwise and where Storm gives up). The optimum's upper bound
-  # is solved natively except with storm (value iteration is slow there). They agree to ~1e-12.
+  # native (policy iteration with sparse linear solves: seconds at N = 20 too), auto (a run's
+  # certifications of learned strategies native first, the optimum's Storm first; each falls
+  # back to the other where it gives up; without stormpy native). The optimum's upper bound is
+  # solved natively except with storm (value iteration is slow there). They agree to ~1e-12.
   backend: auto
 
 train:

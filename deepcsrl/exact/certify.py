@@ -246,8 +246,9 @@ def certified_probability(product: ProductGame, strategy: np.ndarray,
             28): learned and random strategies restricted to the evaluated states, 21 of them,
             162 s native against 250 s Storm first (at most 14 s against 62 s: Storm's value
             iteration stalls on some until its time limit); the optimum's whole-product
-            certifications of discounted-optimal strategies, Storm ~4–19 s against native
-            13–76 s.
+            certifications of discounted-optimal strategies (session 29, ``solve.py
+            +exp=adversary20``'s two settings), Storm 19.2 and 7.5 s against native 17.1 and
+            13.2 s.
         environment_strategy: ``int [P]``, e.g. the environment's half of the discounted
             solution ``strategy`` comes from: where it applies it starts native policy
             iteration (the result is the same; N = 20: see :func:`optimum_bounds`).
