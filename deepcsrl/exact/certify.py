@@ -242,10 +242,11 @@ def certified_probability(product: ProductGame, strategy: np.ndarray,
         backend: how the environment's maximal reachability is solved
             (:data:`deepcsrl.exact.mdp.BACKENDS`). With ``auto`` and ``sources`` given, native
             policy iteration goes first and Storm answers where it gives up; without
-            ``sources``, Storm first. Measured at N = 20 (``scripts/bench_certify.py``, session
-            28): learned and random strategies restricted to the evaluated states, 21 of them,
-            162 s native against 250 s Storm first (at most 14 s against 62 s: Storm's value
-            iteration stalls on some until its time limit); the optimum's whole-product
+            ``sources``, Storm first. Measured at N = 20 (``scripts/bench_certify.py``):
+            learned and random strategies restricted to the evaluated states, 21 of them, 162 s
+            native against 250 s Storm first in session 28 (at most 14 s against 62 s: Storm's
+            value iteration stalls on some until its time limit), 134 s with this order in
+            session 29; the optimum's whole-product
             certifications of discounted-optimal strategies (session 29, ``solve.py
             +exp=adversary20``'s two settings), Storm 19.2 and 7.5 s against native 17.1 and
             13.2 s.
