@@ -20,6 +20,7 @@ from scipy.sparse import csr_matrix
 
 from deepcsrl.errors import SolverError
 from deepcsrl.exact import linear
+from deepcsrl.exact.mdp import MDP
 from deepcsrl.exact.rows import row_max
 from deepcsrl.games.game import CONTROLLER
 from deepcsrl.product import ProductGame
@@ -66,16 +67,15 @@ class _Bellman:
     sparse product and one multiply-add, with no masks per call (N = 20: a backup and its best
     ~2× faster than masking ``Q`` with NaN and ±∞ for each player). Negation is exact, so
     values, switches and ties are those of the masked form bit for bit.
-    The expectation over successors is one sparse product with ``expected [P·A*, P]``: 4.3×
+    The expectation over successors is one sparse product with ``expected [P·A*, P]``
+    (:attr:`MDP.expectation <deepcsrl.exact.mdp.MDP.expectation>` of the game's arrays): 4.3×
     faster at N = 10 than a gather of ``[P, A*, K]`` values, once the matrix is built.
     """
 
     def __init__(self, product: ProductGame) -> None:
-        P, A, K = product.successors.shape
-        used = (product.probabilities > 0) & product.action_mask[:, :, None]
-        pair = np.broadcast_to(np.arange(P * A).reshape(P, A, 1), (P, A, K))
-        self.expected = csr_matrix((product.probabilities[used],
-                                    (pair[used], product.successors[used])), shape=(P * A, P))
+        P, A, _ = product.successors.shape
+        self.expected = MDP(product.successors, product.probabilities,
+                            product.action_mask).expectation
         states, actions = np.arange(P)[:, None], np.arange(A)[None, :]
         reward, discount = product.reward_discount(states, actions)
         self.mask = product.action_mask

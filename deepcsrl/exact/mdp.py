@@ -344,20 +344,21 @@ def max_reachability_values(mdp: MDP, target: np.ndarray, backend: str = "auto",
         SolverError: the backend could not compute it (``auto`` tries the other after the first).
     """
     check_backend(backend)
-    if backend == "auto" and native_first and storm.available():
+    solvers = {"Storm": lambda: storm.max_reachability(mdp, target),
+               "native policy iteration":
+                   lambda: max_reachability(mdp, target, initial_strategy=initial_strategy)[0]}
+    if backend != "auto":
+        order = ["Storm" if backend == "storm" else "native policy iteration"]
+    elif not storm.available():
+        order = ["native policy iteration"]
+    else:
+        order = ["Storm", "native policy iteration"][::-1 if native_first else 1]
+    for first, then in zip(order, order[1:]):
         try:
-            return max_reachability(mdp, target, initial_strategy=initial_strategy)[0]
+            return solvers[first]()
         except SolverError as failure:
-            log.warning("%s; solving by Storm instead", failure)
-            return storm.max_reachability(mdp, target)
-    if backend == "storm" or (backend == "auto" and storm.available()):
-        try:
-            return storm.max_reachability(mdp, target)
-        except SolverError as failure:
-            if backend == "storm":
-                raise
-            log.warning("%s; solving by native policy iteration instead", failure)
-    return max_reachability(mdp, target, initial_strategy=initial_strategy)[0]
+            log.warning("%s; solving by %s instead", failure, then)
+    return solvers[order[-1]]()
 
 
 def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
