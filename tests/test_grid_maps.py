@@ -107,17 +107,17 @@ def test_a_users_map_takes_either_dynamics_from_the_default_game_config(tmp_path
         build_grid_game(compose([*mine, "game.dynamics=adversary"]).game)
 
 
-@pytest.mark.parametrize("overrides, optimum", [
-    (["game.dynamics=robust", "game.start=[4,4]", 'spec.formula="GF g & GF h & G !t"'], 1.0),
-    (["+exp=adversary", "game.start=[0,1]", "game.adversary_start=[4,4]"], 0.2)])
-def test_the_example_maps_give_the_optima_the_readme_reports(overrides, optimum):
+@pytest.mark.parametrize("name, overrides, optimum", [
+    ("patrol", ["game.dynamics=robust", "game.start=[4,4]", 'spec.formula="GF g & GF h & G !t"'],
+     1.0),
+    ("hide", ["+exp=adversary", "game.start=[0,1]", "game.adversary_start=[4,4]"], 0.2)])
+def test_the_example_maps_give_the_optima_the_readme_reports(name, overrides, optimum):
     from pathlib import Path
 
     from deepcsrl.configs import compose
     from deepcsrl.experiment import build_setup
     from deepcsrl.experiment import optimum as solve_optimum
 
-    name = "patrol" if "game.dynamics=robust" in overrides else "hide"
     cfg = compose([*overrides, f"game.map={Path(__file__).parents[1] / 'examples' / name}.yaml",
                    "solve.cache_dir=null"])
     bounds = solve_optimum(cfg, build_setup(cfg))
