@@ -19,10 +19,11 @@ exact module's ``--backend``; prints the seconds, the probability at the start, 
 states the restricted certification solved and the largest difference between the two on the
 evaluated states (it must be round-off). ``--strategy-files`` adds saved strategies (``.npy``, or
 ``.npz`` with a ``strategy`` array; for one size). ``--check-storm`` also certifies each one with
-Storm's optimistic value iteration without a time limit and prints the largest difference on the
-evaluated states. A certification that raises (``SolverError``: a linear
-solve or iteration that does not converge) is printed as FAILED and counted; the last line says
-for how many strategies every certification returned. Not a test: the figures depend on the machine.
+Storm's topological value iteration (its values proven as native ones are) without a time limit
+and prints the largest difference on the evaluated states. A certification that raises
+(``SolverError``: a linear solve or iteration that does not converge) is printed as FAILED and
+counted; the last line says for how many strategies every certification returned. Not a test:
+the figures depend on the machine.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The Storm backend of maximal reachability: the same values as the native policy iteration,
-its own certificate checked, a fallback when it gives up, and clear errors when asked for
-without stormpy."""
+accepted only when proven near the maximum, a fallback when it gives up, and clear errors when
+asked for without stormpy."""
 
 import logging
 
@@ -91,16 +91,30 @@ def walk_mdp(m=30):
     return MDP(successors, probabilities, mask), target, 1 - np.arange(n) / (m + 1)
 
 
-def test_bounds_that_do_not_meet_raise_and_auto_falls_back_to_native(monkeypatch, caplog):
+def test_values_stopped_short_of_the_maximum_raise_and_auto_falls_back_to_native(
+        monkeypatch, caplog):
     mdp, target, exact = walk_mdp()
     np.testing.assert_allclose(max_reachability_values(mdp, target, "storm"), exact, atol=1e-10)
-    monkeypatch.setattr(storm_backend, "MAX_ITERATIONS", 10)  # Storm gives up
-    with pytest.raises(SolverError, match="bounds|not converged"):
+    monkeypatch.setattr(storm_backend, "MAX_ITERATIONS", 10)  # value iteration stops early
+    with pytest.raises(SolverError, match="could not be proven within 1e-09"):
         max_reachability_values(mdp, target, "storm")
     with caplog.at_level(logging.WARNING, logger="deepcsrl.exact.mdp"):
         values = max_reachability_values(mdp, target, "auto")
     np.testing.assert_allclose(values, exact, atol=1e-12)
     assert "native policy iteration instead" in caplog.text
+
+
+def test_storm_values_below_the_maximum_by_more_than_the_margin_are_refused(monkeypatch):
+    mdp, target, exact = walk_mdp()
+    solved = storm_backend.max_reachability(mdp, target)
+    for short, accepted in ((1e-10, True), (1e-7, False)):
+        lowered = np.where(target, 1.0, np.maximum(solved - short, 0.0))
+        monkeypatch.setattr(storm_backend, "max_reachability", lambda *_, v=lowered: v)
+        if accepted:
+            np.testing.assert_allclose(max_reachability_values(mdp, target, "storm"), lowered)
+        else:
+            with pytest.raises(SolverError, match="could not be proven"):
+                max_reachability_values(mdp, target, "storm")
 
 
 def test_unknown_or_unavailable_backends_are_refused(monkeypatch):

@@ -54,12 +54,13 @@ by a few ulps (2e-15 seen at N = 10), so an exact comparison fails on exact valu
 
 
 BACKENDS = ("auto", "storm", "native")
-"""How :func:`max_reachability_values` solves: ``storm`` (Storm's optimistic value iteration,
-:mod:`deepcsrl.exact.storm`), ``native`` (:func:`max_reachability`, policy iteration with sparse
-linear solves), ``auto`` (Storm when stormpy is installed, native otherwise and where Storm gives
-up: its time or iteration limit, or bounds that do not meet; for certifications restricted to
-what a strategy reaches from given states, a run's evaluations, native first and Storm where it
-gives up: see :func:`~deepcsrl.exact.certify.certified_probability`)."""
+"""How :func:`max_reachability_values` solves: ``storm`` (Storm's topological value iteration,
+proven like the native solver's values: :func:`storm_max_reachability`), ``native``
+(:func:`max_reachability`, policy iteration with sparse linear solves), ``auto`` (Storm when
+stormpy is installed, native otherwise and where Storm gives up: its time limit, or values that
+cannot be proven; for certifications restricted to what a strategy reaches from given states, a
+run's evaluations, native first and Storm where it gives up: see
+:func:`~deepcsrl.exact.certify.certified_probability`)."""
 
 
 def check_backend(backend: str) -> str:
@@ -344,7 +345,7 @@ def max_reachability_values(mdp: MDP, target: np.ndarray, backend: str = "auto",
         SolverError: the backend could not compute it (``auto`` tries the other after the first).
     """
     check_backend(backend)
-    solvers = {"Storm": lambda: storm.max_reachability(mdp, target),
+    solvers = {"Storm": lambda: storm_max_reachability(mdp, target),
                "native policy iteration":
                    lambda: max_reachability(mdp, target, initial_strategy=initial_strategy)[0]}
     if backend != "auto":
@@ -359,6 +360,28 @@ def max_reachability_values(mdp: MDP, target: np.ndarray, backend: str = "auto",
         except SolverError as failure:
             log.warning("%s; solving by %s instead", failure, then)
     return solvers[order[-1]]()
+
+
+def storm_max_reachability(mdp: MDP, target: np.ndarray) -> np.ndarray:
+    """Storm's maximal reachability (:func:`deepcsrl.exact.storm.max_reachability`), ``float64
+    [n]``, accepted only with the proof :func:`max_reachability`'s values pass: the maximum is
+    nowhere above them by more than :data:`VERIFY_MARGIN` (:func:`verify_upper_bound`). Storm's
+    value iteration from below stays below the maximum (up to round-off), so the values are within
+    the margin under it, the native solver's guarantee; the proof costs a few backups (N = 20:
+    ~0.5 s of a 4–8 s certification).
+
+    Raises:
+        SolverError: Storm failed or ran out of time, or its values could not be proven (value
+            iteration stopped short of the maximum where plays stay long).
+    """
+    values = storm.max_reachability(mdp, target)
+    zero = ~can_reach(mdp, target)
+    values = np.where(target, 1.0, np.where(zero, 0.0, values))
+    if verify_upper_bound(mdp, target, zero, values) is None:
+        raise SolverError(f"Storm's values on {mdp.num_states} states could not be proven within "
+                          f"{VERIFY_MARGIN:.0e} of the maximum (its value iteration stopped short "
+                          f"of it)")
+    return values
 
 
 def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,

@@ -1,17 +1,21 @@
 """Maximal reachability in an MDP by Storm's sparse engine (optional: ``pip install stormpy``).
 
-Storm's optimistic value iteration (Hartmanns & Kaminski, CAV 2020) runs after its own graph
+Storm's topological solver splits the MDP into strongly connected components and solves them
+from the bottom of the condensation up, each by value iteration from below, after its own graph
 precomputation (the states that reach the target with probability 0 or 1 under the best strategy
-are found exactly, without numbers): value iteration from below until it stalls, then a guessed
-upper bound that is verified by one more sweep, so it returns a lower and an upper bound at every
-state. We accept the answer only when they are within :data:`ACCEPTED_WIDTH` everywhere: it
-carries its own certificate. This is a matter of speed, not of trust: at N = 20 (500k-state
-MDPs) it certifies most strategies in 12–58 s where the native policy iteration
-(:func:`deepcsrl.exact.mdp.max_reachability`, sparse linear solves) takes 0.5–2.5 minutes; where it
-converges slowly it is stopped and the native solver answers (``exact.backend=auto``).
-(Storm's sound value iteration, Quatmann & Katoen, CAV 2018, took 146 s on the upper bound's
-MDP at N = 10 where this takes 0.07 s and native policy iteration 0.6 s; interval iteration
-5.4 s.)
+are found exactly, without numbers). Value iteration from below never rises above the maximum,
+but it may stop below it where plays stay long, so its values are accepted only with a proof that
+the maximum is no higher (:func:`deepcsrl.exact.mdp.storm_max_reachability`, the same check the
+native solver's values pass): a matter of speed, not of trust.
+
+Measured at N = 20 (session 30, the two whole-product certifications of ``solve.py
++exp=adversary20``): 7.8 and 3.7 s where Storm's optimistic value iteration (Hartmanns &
+Kaminski, CAV 2020, used until then; its own bounds within 1e-10) took 16.9 and 4.7 s, and the
+native policy iteration 15.1 and 10.2 s; values within 2.3e-12 of native. Storm's sound
+topological mode took 11.4 s (1.5e-13), its policy iteration 256 s. On the controller's
+best-response MDPs every Storm method tried converges slowly (the topological one over 14 minutes
+at N = 20, the optimistic one over 15), so the best response stays native
+(:func:`deepcsrl.exact.certify.upper_bound_from_environment`).
 """
 
 from __future__ import annotations
@@ -25,26 +29,23 @@ import numpy as np
 from deepcsrl.errors import SolverError
 from deepcsrl.timeouts import ChildFailed, call_with_timeout
 
-PRECISION = 1e-12
-"""Absolute precision Storm's iteration aims at (its bounds end within ``2 * PRECISION``)."""
-
-ACCEPTED_WIDTH = 1e-10
-"""Largest distance of the bounds at any state for which the answer is accepted (a little above
-``2 * PRECISION``: the bounds are floating-point sums)."""
+PRECISION = 1e-14
+"""Absolute change between sweeps at which Storm's value iteration stops, per component. At N = 20
+1e-14 took 7.8 s and left values within 2.3e-12 of the native solver's, 1e-12 took 5.9 s and
+2.3e-10 (the proof allows 1e-9)."""
 
 SECONDS_PER_STATE = 1e-4
 MIN_SECONDS = 2.0
 """Storm runs in a forked child that is killed after ``max(MIN_SECONDS, SECONDS_PER_STATE * n)``
 seconds (50 s at N = 20), and then we raise: value iteration converges slowly on some MDPs, and
 Storm's C++ cannot be interrupted from Python. Measured at N = 20 (500k states,
-``scripts/bench_certify.py``): the whole certification takes 12–58 s where Storm converges
-(native: 27–157 s); without the limit Storm ran for 5 minutes before its iteration limit on one
-untrained network's strategy (native 91 s), and over 15 minutes on the optimum's upper bound."""
+``scripts/bench_certify.py``, session 28, optimistic value iteration): without the limit Storm
+ran for 5 minutes before its iteration limit on one untrained network's strategy (native 91 s),
+and over 15 minutes on the optimum's upper bound."""
 
 MAX_ITERATIONS = 1_000_000
-"""Storm's own iteration limit (it counts over the phases of optimistic value iteration: with
-10^4 or 10^5 a random strategy's certification at N = 20 gave up after 5–12 s, with 10^6 it
-converged in 6.8 s); reaching it leaves the answer without bounds, and we raise."""
+"""Storm's own limit on sweeps; values where it stops short of converging fail the caller's
+proof."""
 
 
 MINIMUM_VERSION = (2, 0)
@@ -94,35 +95,29 @@ def _rows(mdp) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
 
 
 def max_reachability(mdp, target: np.ndarray) -> np.ndarray:
-    """Maximal probability of reaching ``target`` (``bool [n]``) from every state of ``mdp``
-    (a :class:`deepcsrl.exact.mdp.MDP`), ``float64 [n]``: the midpoint of Storm's bounds, which
-    are within :data:`ACCEPTED_WIDTH` of each other.
+    """Storm's maximal probability of reaching ``target`` (``bool [n]``) from every state of
+    ``mdp`` (a :class:`deepcsrl.exact.mdp.MDP`), ``float64 [n]``, by topological value iteration
+    from below: never above the maximum (up to round-off), not yet proven near it (the caller's
+    job, :func:`deepcsrl.exact.mdp.storm_max_reachability`).
 
     Raises:
-        SolverError: Storm took longer than its time limit (see :data:`SECONDS_PER_STATE`),
-            failed, or stopped without bounds that meet.
+        SolverError: Storm took longer than its time limit (see :data:`SECONDS_PER_STATE`) or
+            failed.
     """
     n = mdp.num_states
     limit = max(MIN_SECONDS, SECONDS_PER_STATE * n)
     try:
-        finished, answer = call_with_timeout(lambda: _bounds(mdp, target), limit)
+        finished, values = call_with_timeout(lambda: _values(mdp, target), limit)
     except ChildFailed as failure:
         raise SolverError(f"Storm on {n} states failed: {failure}") from None
     if not finished:
-        raise SolverError(f"Storm's optimistic value iteration on {n} states took longer than "
-                          f"{limit:.0f} s")
-    if answer is None:  # it gave up
-        raise SolverError(f"Storm's optimistic value iteration on {n} states returned no "
-                          f"bounds (not converged within {MAX_ITERATIONS} iterations)")
-    values, widest = answer
-    if not widest <= ACCEPTED_WIDTH:
-        raise SolverError(f"Storm's optimistic value iteration on {n} states stopped with "
-                          f"bounds {widest:.1e} apart")
+        raise SolverError(f"Storm's topological value iteration on {n} states took longer "
+                          f"than {limit:.0f} s")
     return np.clip(values, 0.0, 1.0)
 
 
-def _bounds(mdp, target: np.ndarray) -> tuple[np.ndarray, float] | None:
-    """Storm's values and the largest distance between its bounds; None without bounds."""
+def _values(mdp, target: np.ndarray) -> np.ndarray:
+    """Storm's values (its topological solver, value iteration inside each component)."""
     import stormpy
     from stormpy import environments, models
     from stormpy.datastructures import BitVector, SparseMatrixBuilder
@@ -137,16 +132,11 @@ def _bounds(mdp, target: np.ndarray) -> tuple[np.ndarray, float] | None:
     model = models.SparseMdp[float](models.SparseModelComponents[float](
         transition_matrix=builder.build(), state_labeling=labeling))
     environment = stormpy.Environment()
-    environment.solver().force_soundness = True
     settings = environment.solver().min_max()
-    settings.method = environments.MinMaxMethod.OPTIMISTIC_VALUE_ITERATION
+    settings.method = environments.MinMaxMethod.TOPOLOGICAL
     settings.precision = stormpy.Rational(PRECISION)
     settings.relative_termination_criterion = False
     settings.maximal_number_of_iterations = MAX_ITERATIONS
     formula = stormpy.parse_properties('Pmax=? [F "target"]')[0]
     result = stormpy.model_checking(model, formula, environment=environment)
-    if not (result.has_lower_bounds() and result.has_upper_bounds()):
-        return None
-    width = (np.asarray(result.get_upper_bound_vector())
-             - np.asarray(result.get_lower_bound_vector()))
-    return np.asarray(result.get_value_vector(), dtype=np.float64), float(width.max(initial=0.0))
+    return np.asarray(result.get_value_vector(), dtype=np.float64)
