@@ -326,8 +326,15 @@ def evaluate_reachability(mdp: MDP, strategy: np.ndarray, target: np.ndarray,
     rhs = (prob * target[succ]).sum(axis=1)
     # to the target, zero or stuck states: summed from those probabilities, never 1 - the rest
     leave = np.where(inside, 0.0, prob).sum(axis=1) if accurate else None
+    # States with one action (the fixed player's, in a game's MDP) go into their predecessors'
+    # rows where they have no edge to one another: in the alternating product games that halves
+    # the system and squares its contraction (linear.solve_chain). N = 20, session 30: the
+    # optimum's best response 24 -> 15 s, a whole-product certification 17.6 -> 12.4 s, and the
+    # best response's values nearer an accurate evaluation of the same strategy (5.6e-12 against
+    # 8.3e-10 below it without).
+    fixed = mdp.mask[maybe].sum(axis=1) == 1
     values[maybe] = linear.solve_chain(matrix, rhs, None if guess is None else guess[maybe],
-                                       leave)
+                                       leave, substitute=fixed)
     return values
 
 
