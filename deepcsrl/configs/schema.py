@@ -2,8 +2,8 @@
 Hydra's ConfigStore as the structured config ``agent/<name>_schema``.
 
 ``agent/deep.yaml`` and ``agent/tabular.yaml`` only name their schema (``defaults: [deep_schema,
-_self_]``); every option and its default is a field of :class:`~deepcsrl.learn.deep.DeepConfig` or
-:class:`~deepcsrl.learn.tabular.TabularConfig`, documented there (``deepcsrl-train --cfg job``
+_self_]``); every option and its default is a field of :class:`~deepcsrl.learn.config.DeepConfig` or
+:class:`~deepcsrl.learn.config.TabularConfig`, documented there (``deepcsrl-train --cfg job``
 prints the composed values). Hydra itself then refuses an option the agent does not have
 (``agent.nonsense=1``); ``+agent.nonsense=1`` appends past the schema (Hydra opens the struct to
 append), so :func:`deepcsrl.run.config.agent_config` refuses that form.
@@ -21,8 +21,7 @@ from typing import Any
 
 from hydra.core.config_store import ConfigStore
 
-from deepcsrl.learn.deep import DeepConfig
-from deepcsrl.learn.tabular import TabularConfig
+from deepcsrl.learn.config import DeepConfig, TabularConfig
 
 AGENTS = {"tabular": TabularConfig, "deep": DeepConfig}
 """Agent name -> its config dataclass (each learner is a :class:`deepcsrl.learn.Learner`)."""

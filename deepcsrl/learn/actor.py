@@ -4,7 +4,7 @@ that plays the next rollout while this one takes the gradient steps (:class:`Pro
 Both play the same way (:func:`play`) on the same environment with a copy of the network taken
 when the rollout starts, so for the same order of starts and finishes they produce the same
 rollouts bit for bit (``tests/test_actor_process.py``). The order is the learner's choice
-(``act_ahead`` of :class:`~deepcsrl.learn.deep.DeepConfig`): play, then learn from it (the
+(``act_ahead`` of :class:`~deepcsrl.learn.config.DeepConfig`): play, then learn from it (the
 classic loop), or start the next rollout, learn from the previous ones meanwhile, then collect
 it — which only a process actor turns into two cores' work.
 

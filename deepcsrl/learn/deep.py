@@ -40,8 +40,6 @@ from __future__ import annotations
 
 import copy as copying
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 import torch
@@ -50,11 +48,11 @@ from torch import nn
 from deepcsrl.envs.batched import BatchedProductEnv
 from deepcsrl.games.game import CONTROLLER, ENVIRONMENT
 from deepcsrl.learn.actor import InlineActor, ProcessActor, use_process_actor
+from deepcsrl.learn.config import REPEAT_RETURNS, DeepConfig
 from deepcsrl.learn.networks import QNetwork
 from deepcsrl.learn.relabel import Relabeler
 from deepcsrl.learn.replay import Batch, ReplayBuffer, StateActionReplay, concatenate
 from deepcsrl.learn.rollout import (
-    DiscountCurriculum,
     Rollout,
     follow_curriculum,
     greedy_actions,
@@ -64,196 +62,6 @@ from deepcsrl.learn.rollout import (
     tolerance_strategy,
 )
 from deepcsrl.learn.timing import PhaseTimer, untimed
-from deepcsrl.options import check_ranges
-
-LOSSES = ("huber", "mse")
-REPEAT_RETURNS = {"both": (CONTROLLER, ENVIRONMENT), "controller": (CONTROLLER,),
-                  "environment": (ENVIRONMENT,), "none": (), "bounds": ()}
-"""``repeat_returns`` → the players whose n-step targets run on through their own repeats
-(``bounds``: nobody's; the returns through both players' repeats bound them instead)."""
-
-
-@dataclass
-class DeepConfig(DiscountCurriculum):
-    """Hyper-parameters of deep minimax-Q: the defaults of ``agent=deep`` (registered as its
-    structured config, :mod:`deepcsrl.configs.schema`)."""
-
-    total_steps: int = 60_000_000
-    """Environment steps over all plays (relabeled siblings do not count). Robust's: on 6·10⁷
-    steps seeds 0, 1 and 2 ended certified 1.0 at the start and on the grid, holding it over the
-    last four evaluations; on 4·10⁷ (the default until session 21) seed 2 ended at 0.917× on the
-    grid. Adversary needs more (README)."""
-    num_envs: int = 256
-    """Plays stepped at once."""
-    episode_length: int = 1000
-    """Steps before an episode is truncated (not terminal) and restarts in a random state."""
-    restart_dead: bool = False
-    """End a play that enters a dead state (its DRA state can never earn reward or accept again:
-    worth exactly 0) and restart it elsewhere, instead of spending the rest of the episode
-    there (see :class:`~deepcsrl.envs.batched.BatchedProductEnv`)."""
-    evaluated_starts: float = 0.0
-    """Share of episode starts drawn among the states an evaluation certifies (the start and
-    the grid's cells), the rest uniformly among all states (``focus_share`` of
-    :class:`~deepcsrl.envs.batched.BatchedProductEnv`)."""
-    n_step: int = 32
-    """Steps per play per iteration; a transition runs on through up to ``n_step`` greedy steps."""
-    relabel: bool = True
-    """Counterfactual relabeling of every sampled game step (one-step siblings; with
-    ``consistent``, a controller step that the environment answered greedily is relabeled as
-    the pair of steps, so a stall stays a loop in every DRA state and copy:
-    :func:`answered_siblings`)."""
-    hidden: int = 64
-    """Width of the MLP (64 × 1 layer learned faster per second than 128 × 2, README)."""
-    layers: int = 1
-    """ReLU layers after the summed feature embeddings."""
-    layer_norm: bool = False
-    """LayerNorm before every ReLU of the MLP (PQN, Gallici et al., ICLR 2025)."""
-    buffer_size: int = 1_000_000
-    """Replay capacity in transitions (kept on the training device)."""
-    batch_size: int = 2048
-    """Transitions per gradient step."""
-    balanced_replay: float = 0.0
-    """Fraction of each minibatch drawn uniformly over the state-action pairs seen so far
-    (:class:`~deepcsrl.learn.replay.StateActionReplay`, each pair's latest ``balanced_slots``
-    transitions) instead of uniformly over the buffer: rarely visited pairs get as many updates
-    as frequent ones, as in a value-iteration sweep. 0: off."""
-    balanced_slots: int = 8
-    """Transitions kept per state-action pair for ``balanced_replay`` (memory: pairs × slots)."""
-    learning_starts: int = 50_000
-    """Transitions in the buffer before the first gradient step."""
-    gradient_steps: int = 32
-    """Gradient steps per iteration (of ``num_envs · n_step`` env steps). With 8 the values on
-    robust stayed at 0.32 where the exact value is 0.70 (too few updates per sample)."""
-    learning_rate: float = 1e-3
-    """Adam's step size at the start."""
-    learning_rate_end: float = 0.0
-    """Adam's step size falls linearly from ``learning_rate`` to this over ``total_steps``, so the
-    greedy strategy settles at the end (a run's final strategy is what gets certified; robust,
-    seed 0: grid mean 0.958 with 0, 0.95 with 1e-4)."""
-    learning_rate_decay: float = 1.0
-    """The fraction of ``total_steps``, at the end, over which the step size falls to
-    ``learning_rate_end``; before it, it stays at ``learning_rate`` (the stable-then-decay shape
-    of warmup-stable-decay schedules). 1.0: it falls over the whole run."""
-    target_tau: float = 0.05
-    """Polyak weight of the online network in each target update; 1.0 = hard copy."""
-    target_update_every: int = 1
-    """Gradient steps between target updates."""
-    double_q: bool = True
-    """Double Q-learning: the online network picks the next action, the target network values
-    it (otherwise the target network does both)."""
-    action_gap: float = 0.0
-    """β of advantage learning: the target subtracts ``β · (V(s) − Q(s, a))`` (target network),
-    widening every gap to the best action by ``1/(1−β)`` (see :class:`TabularConfig`)."""
-    action_gap_end: float | None = None
-    """β falls linearly from ``action_gap`` to this over ``total_steps`` (null: constant), so that
-    advantage learning's early growth of values can end as plain minimax-Q, whose greedy action
-    is not held by the widened gaps (tabular and deep advantage learning both ended stuck on a
-    sub-optimal action on adversary, README)."""
-    loss: str = "mse"
-    """``mse`` regresses the mean of stochastic targets; ``huber`` is biased towards their median
-    once errors exceed ``huber_delta`` (measured: 0.86 learned for a value of 0.57)."""
-    huber_delta: float = 1.0
-    """In units of the scaled values (a B visit's reward is 1 with the default scale)."""
-    max_grad_norm: float = 10.0
-    """Gradient clipping (global norm)."""
-    fused_adam: bool = False
-    """Adam as one fused kernel per step where torch has it (CPU from torch 2.4, CUDA): 1.3-1.4x
-    the env steps/s on adversary (one-hot), 3.9x at N = 20, where the dense embedding update is
-    memory-bound. Off by default: the defaults' results were measured without it, and it changes
-    the rounding, so runs differ (robust seed 0 ended certified 0 with it, 1.0 without)."""
-    epsilon_start: float = 0.2
-    """ε-greedy for both players, falling linearly over ``exploration_fraction`` of the run ..."""
-    epsilon_end: float = 0.05
-    """... to this, then constant."""
-    exploration_fraction: float = 0.5
-    """Fraction of ``total_steps`` over which ε falls linearly, then stays at ``epsilon_end``."""
-    exploration_repeat_mu: float = 0.0
-    """εz-greedy (Dabney et al., ICLR 2021): an exploratory action is repeated for n of its
-    player's moves, P(n) ∝ n^(−μ) up to ``n_step``, and the n-step transitions of that player
-    run on through its repeats (see :func:`n_step_transitions`). 0: plain ε-greedy; Dabney et
-    al. use μ = 2. Otherwise above 1."""
-    repeat_returns: str = "both"
-    """With εz-greedy: whose n-step transitions run on through that player's own repeated
-    exploratory moves — ``both`` players', only the ``controller``'s or the ``environment``'s,
-    or ``none`` (repeats explore only; returns stop at them like at any non-greedy move). Such
-    a return is that of repeating the action, not of the greedy play after it: for the
-    controller a lower estimate of Q*, for the environment an upper one, and both also reach the
-    greedy action's value when the repeated action was the greedy one at the run's first step
-    (see :func:`n_step_transitions`). ``bounds``: each row keeps both returns — the one that
-    stops at repeats (as ``none``) and the one through both players' repeats (as ``both``) — and
-    its target is the larger of their targets at controller states, the smaller at the
-    environment's (optimality tightening, He et al., ICLR 2017: repeating an action is one way
-    to play it, so its return bounds the controller's Q from below and the environment's from
-    above). A wait still learns its repeated return; a move whose repeat runs into trouble is no
-    longer dragged below its value by it."""
-    act_ahead: bool = False
-    """Start each rollout before the iteration's gradient steps and store it after them (the
-    gradient steps learn from the rollouts before it; the rollout acts with the weights the
-    previous iteration left): one iteration of lag, as in actor-learner architectures, so that
-    acting and learning can run at once (``actor_process``). False: play, store, then learn."""
-    actor_process: bool | None = None
-    """With ``act_ahead``: play the rollouts in a child process (CPU only) while this one takes
-    the gradient steps — two cores' work, the same rollouts and weights as ``act_ahead`` alone,
-    bit for bit (:mod:`deepcsrl.learn.actor`). null (default): a child process exactly when
-    ``act_ahead`` is on, the env is on the CPU and this process may run on at least two cores
-    (:func:`~deepcsrl.learn.actor.use_process_actor`); the run computes the same either way."""
-    reward_scale: float | None = None
-    """Global factor on rewards (null: 1 / the largest reward, i.e. 1/(1-γ_B))."""
-    average_horizon: int = 0
-    """Env steps spanned by an exponential moving average of the online network's weights
-    (updated once per iteration with weight ``num_envs · n_step / average_horizon``; Polyak–Ruppert
-    iterate averaging): with it, :meth:`DeepLearner.q_values` and the run's strategy read the
-    averaged network, which averages out the noise of the last gradient steps. Acting and
-    targets still use the online and target networks. 0: no average."""
-    consistent: bool = True
-    """Self-loop-consistent n-step targets (see :func:`n_step_transitions`): a greedy run that
-    returns to its start state bootstraps from the action it took there, so that a stall the
-    other player can hold is worth ~0 instead of ~V (on robust: relative gaps of 2·10⁻⁴ become
-    0.98, checked against the exact game)."""
-    loop_steps: int = 0
-    """With ``consistent``: only a return to the start state within this many steps is a loop
-    (2: a move and the other player's answer that leave the state as it was — a stall, the
-    operator validated model-based in ``tests/test_consistent_operator.py``). 0: any return
-    within the run, however long (on adversary the wandering adversary brings the play back
-    often, and those cuts shorten the n-step transitions 2–10×)."""
-    clamp_targets: bool = True
-    """Clip the bootstrapped value ``Q_target(s', a*)`` into the known value range
-    ``[0, max_s R(s) / (1 − Γ(s))]`` (``[0, 1]`` unscaled: a B visit earns ``1−γ_B`` and discounts
-    by ``γ_B``). Every value lies there, so the fixed point is unchanged; it stops values from
-    drifting out of the range (measured: below 0 at the start state)."""
-
-    RANGES: ClassVar[dict] = {
-        **{name: (1, None, "[]") for name in (
-            "total_steps", "num_envs", "episode_length", "n_step", "hidden", "layers",
-            "buffer_size", "batch_size", "gradient_steps", "target_update_every",
-            "balanced_slots")},
-        "balanced_replay": (0, 1, "[]"), "evaluated_starts": (0, 1, "[]"),
-        "learning_starts": (0, None, "[]"), "loop_steps": (0, None, "[]"),
-        "learning_rate": (0, None, "()"),
-        "learning_rate_end": (0, None, "[]"), "learning_rate_decay": (0, 1, "(]"),
-        "target_tau": (0, 1, "(]"),
-        "action_gap": (0, 1, "[)"), "action_gap_end": (0, 1, "[)"), "huber_delta": (0, None, "()"),
-        "max_grad_norm": (0, None, "()"), "epsilon_start": (0, 1, "[]"),
-        "epsilon_end": (0, 1, "[]"), "exploration_fraction": (0, 1, "(]"),
-        "reward_scale": (0, None, "()"), "average_horizon": (0, None, "[]"),
-        "exploration_repeat_mu": (0, None, "[]"),
-        **DiscountCurriculum.CURRICULUM_RANGES,
-    }
-    """Allowed values, checked by :func:`deepcsrl.options.build_config` and here."""
-
-    def __post_init__(self) -> None:
-        if self.loss not in LOSSES:
-            raise ValueError(f"loss={self.loss!r} is not one of {LOSSES}")
-        if self.actor_process and not self.act_ahead:
-            raise ValueError("actor_process=true needs act_ahead=true (a process actor plays "
-                             "while this process learns, which only act_ahead's order allows)")
-        if self.repeat_returns not in REPEAT_RETURNS:
-            raise ValueError(f"repeat_returns={self.repeat_returns!r} is not one of "
-                             f"{tuple(REPEAT_RETURNS)}")
-        check_ranges(self, self.RANGES)
-        if 0 < self.exploration_repeat_mu <= 1:
-            raise ValueError(f"exploration_repeat_mu={self.exploration_repeat_mu!r} must be 0 "
-                             "(plain ε-greedy) or above 1 (a zeta distribution needs μ > 1)")
 
 
 class DeepLearner:

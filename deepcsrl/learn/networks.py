@@ -63,7 +63,7 @@ def product_state_features(env: BatchedProductEnv) -> torch.Tensor:
 
 class QNetwork(nn.Module):
     """``state [B] → Q [B, A*]``: summed feature embeddings, then ``layers`` ReLU layers
-    (defaults: :class:`~deepcsrl.learn.deep.DeepConfig`'s ``hidden``, ``layers`` and
+    (defaults: :class:`~deepcsrl.learn.config.DeepConfig`'s ``hidden``, ``layers`` and
     ``layer_norm``).
 
     Args:

@@ -5,13 +5,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 import torch
 
 from deepcsrl.envs.batched import BatchedProductEnv
 from deepcsrl.games.game import CONTROLLER
+from deepcsrl.learn.config import DiscountCurriculum
 from deepcsrl.product import Discounts
 
 
@@ -108,23 +108,6 @@ def learning_discounts(env: BatchedProductEnv, shortening: float, fraction: floa
     """
     stage = min(int(max(fraction, 0.0) * HORIZON_STAGES), HORIZON_STAGES)
     return env.product_discounts.shortened(shortening ** (1.0 - stage / HORIZON_STAGES))
-
-
-@dataclass
-class DiscountCurriculum:
-    """The discount curriculum's options, shared by both learners' configs (which extend this)."""
-
-    horizon_shortening: float = 1.0
-    """Discount curriculum: learn first with every horizon ``1/(1−γ)`` of the product's
-    discounts divided by this (≥ 1; 1 keeps them), growing back geometrically to the product's
-    own over ``horizon_fraction`` of ``total_steps`` (see :func:`learning_discounts`); the run
-    is judged by the product's."""
-    horizon_fraction: float = 0.25
-    """Fraction of ``total_steps`` over which the discount curriculum ends."""
-
-    CURRICULUM_RANGES: ClassVar[dict] = {"horizon_shortening": (1, None, "[)"),
-                                         "horizon_fraction": (0, 1, "(]")}
-    """Allowed values (part of each learner config's ``RANGES``)."""
 
 
 def follow_curriculum(env: BatchedProductEnv, config: DiscountCurriculum, env_steps: int,

@@ -28,16 +28,15 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 import torch
 
 from deepcsrl.envs.batched import BatchedProductEnv
 from deepcsrl.games.game import CONTROLLER
+from deepcsrl.learn.config import TabularConfig
 from deepcsrl.learn.relabel import Relabeler
 from deepcsrl.learn.rollout import (
-    DiscountCurriculum,
     epsilon_greedy_rollout,
     follow_curriculum,
     greedy_strategy,
@@ -45,97 +44,6 @@ from deepcsrl.learn.rollout import (
     state_values,
     tolerance_strategy,
 )
-from deepcsrl.options import check_ranges
-
-
-@dataclass
-class TabularConfig(DiscountCurriculum):
-    """Hyper-parameters of tabular minimax-Q: the defaults of ``agent=tabular`` (registered as
-    its structured config, :mod:`deepcsrl.configs.schema`). The paper's schedules are
-    ε 0.5 → 0.05 and α 0.5 → 0.05; α falls to 0 here so the final greedy strategy is the
-    converged one instead of one that still flips."""
-
-    total_steps: int = 1_200_000_000
-    """Environment steps over all plays (about 8-10 minutes on one core)."""
-    num_envs: int = 4096
-    """Plays stepped at once."""
-    episode_length: int = 1000
-    """Steps before an episode is truncated (not terminal) and restarts in a random state."""
-    restart_dead: bool = False
-    """End a play that enters a dead state (its DRA state can never earn reward or accept again:
-    worth exactly 0) and restart it elsewhere, instead of spending the rest of the episode
-    there (see :class:`~deepcsrl.envs.batched.BatchedProductEnv`)."""
-    evaluated_starts: float = 0.0
-    """Share of episode starts drawn among the states an evaluation certifies (the start and
-    the grid's cells), the rest uniformly among all states."""
-    epsilon_start: float = 0.5
-    """ε-greedy for both players, falling linearly from this (the paper's) ..."""
-    epsilon_end: float = 0.05
-    """... to this over ``total_steps``."""
-    alpha_start: float = 0.5
-    """The learning rate α, falling linearly from this (the paper's) ..."""
-    alpha_end: float = 0.0
-    """... to this over ``total_steps`` (the paper: 0.05; at 0 the values freeze, so the final
-    greedy strategy is the converged one instead of one that still flips)."""
-    q_init: float = 0.0
-    """Initial Q-value of every entry (1.0 is optimistic: values are probabilities)."""
-    rollout_length: int = 1
-    """Steps each play takes between updates (1: the paper's update after every step)."""
-    lam: float = 0.0
-    """λ of the returns over a rollout (0: one-step targets, the paper's). Returns only run on
-    through greedy actions of both players (Watkins); exploring players would bias them."""
-    action_gap: float = 0.0
-    """β of advantage learning (Baird; Bellemare et al., "Increasing the Action Gap", AAAI 2016):
-    the target subtracts ``β · (V(s) − Q(s, a))``, which widens the gap between the best and
-    every other action by ``1/(1−β)`` and keeps the best action (0: plain minimax-Q). Gaps
-    matter here: a stalling action is worse than progress by only ``(1−γ)·V``. One-step only."""
-    relabel: bool = False
-    """Counterfactual relabeling: every sampled game step also updates the same step from every
-    other DRA state and copy (see :mod:`deepcsrl.learn.relabel`). One-step targets only."""
-    consistent: bool = False
-    """Self-loop-consistent targets (Bellemare et al., AAAI 2016; the two-step operator validated
-    model-based in ``tests/test_consistent_operator.py``, which deep minimax-Q follows too): a
-    controller entry ``Q(x, a)`` learns from its step together with the environment's answer in
-    the play's next step, ``r₁ + d₁ · (r₂ + d₂ · W)``, where ``W = Q(x, a)`` if the answer returned
-    the play to ``x`` (a stall the environment can hold: worth what it earns, ~0) and ``V`` of the
-    successor otherwise. Only answers that are the environment's greedy action are samples of it;
-    a controller step answered by exploration, or cut by a restart, teaches nothing (a one-step
-    target there would be the standard operator's, whose stall is worth ``γ²·V``: the near-ties
-    that keep the greedy strategy flipping until α reaches 0). Environment entries keep one-step
-    targets. A loop's value falls by only ``α · (1 − γ²)`` of itself per update, so a stall that
-    was overrated comes down slowly (solving each entry's loop from running means instead was
-    tried and dropped: noisy wherever a loop is left at random; the README). A controller step
-    whose answer comes in the next iteration waits for it (``TabularLearner.pending``,
-    checkpointed). One-step targets only, no relabeling. Off by default: on adversary it
-    certified 0 (the README's results)."""
-    average_horizon: int = 0
-    """Env steps spanned by an exponential moving average of the Q-table (Polyak–Ruppert
-    iterate averaging, as deep's ``average_horizon`` averages weights): the run's values and
-    strategy are read from it, the plays act and bootstrap on the table itself. With it the
-    final strategy need not wait for α to reach 0: the average's noise shrinks with the
-    horizon, not with the step size. 0: no average."""
-
-    RANGES: ClassVar[dict] = {
-        "total_steps": (1, None, "[]"), "num_envs": (1, None, "[]"),
-        "episode_length": (1, None, "[]"), "epsilon_start": (0, 1, "[]"),
-        "evaluated_starts": (0, 1, "[]"),
-        "epsilon_end": (0, 1, "[]"), "alpha_start": (0, 1, "[]"), "alpha_end": (0, 1, "[]"),
-        "q_init": (None, None, "[]"), "rollout_length": (1, None, "[]"), "lam": (0, 1, "[]"),
-        "action_gap": (0, 1, "[)"), "average_horizon": (0, None, "[]"),
-        **DiscountCurriculum.CURRICULUM_RANGES,
-    }
-    """Allowed values, checked by :func:`deepcsrl.options.build_config` and here."""
-
-    def __post_init__(self) -> None:
-        check_ranges(self, self.RANGES)
-        if self.action_gap > 0 and self.lam > 0:
-            raise ValueError("action_gap > 0 needs one-step targets (lam=0)")
-        if self.consistent and (self.lam > 0 or self.relabel):
-            raise ValueError("consistent=true needs one-step targets (lam=0) without relabeling "
-                             "(relabel=false)")
-        if self.relabel and self.lam > 0:
-            raise ValueError("relabel=true needs one-step targets (lam=0): a relabeled play would "
-                             "follow a different automaton path through the rollout")
 
 
 @dataclass
