@@ -12,6 +12,9 @@ for the same job, sets the pools' sizes at run time.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 
 def limit_blas_threads(threads: int | None) -> None:
     """Let the BLAS and OpenMP pools of this process use at most ``threads`` threads from now
@@ -21,3 +24,13 @@ def limit_blas_threads(threads: int | None) -> None:
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(limits=int(threads))
+
+
+@contextmanager
+def blas_threads(threads: int) -> Iterator[None]:
+    """Within the block, the BLAS and OpenMP pools of this process use at most ``threads``
+    threads (e.g. while a forked child computes beside it); the previous sizes after it."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=int(threads)):
+        yield

@@ -31,6 +31,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable, Sequence
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -49,6 +50,8 @@ from deepcsrl.exact.mdp import (
 from deepcsrl.games.game import CONTROLLER, ENVIRONMENT, StochasticGame
 from deepcsrl.logic.automaton import RabinAutomaton
 from deepcsrl.product import DEFAULT_MAX_STATES, Discounts, ProductGame, build_product
+from deepcsrl.threads import blas_threads, limit_blas_threads
+from deepcsrl.timeouts import ChildCall, ChildFailed
 
 log = logging.getLogger(__name__)
 
@@ -441,6 +444,86 @@ def _solve_skipped_best_responses(result: OptimumBounds, product: ProductGame,
             return
 
 
+PARALLEL_FROM = 100_000
+"""Products at least this large certify each discount setting's lower bound in a forked child,
+beside the next setting's discounted solve (and, at the last setting, beside the best response):
+two cores at work where there was one. N = 20 (session 30, two cores): the first certification
+beside the second solve 12.0 s where one after the other took 19.7 s; the last certification
+beside the best response 13.8 s instead of 17.7 s. The work done beside a certification is
+speculative — dropped, with the same bounds as one at a time, when the certification shows the
+bounds already meet — and a smaller product solves in seconds, where a fork and wasted work cost
+more than they save."""
+
+
+class _Attempt:
+    """One discount setting's attempt between its discounted solve and its bounds: its lower
+    bound certified here or in a forked child (``in_child``), the best response solved beside it
+    if ``best_response`` is set before :meth:`finish`."""
+
+    def __init__(self, product: ProductGame, discounts: Discounts, solution: DiscountedSolution,
+                 started: float, last: bool, backend: str, in_child: bool) -> None:
+        self.product, self.discounts, self.solution = product, discounts, solution
+        self.started, self.last = started, last
+        self.best_response: np.ndarray | None | str = "not solved"
+
+        def lower() -> np.ndarray | None:
+            if in_child:  # beside the parent's work: one BLAS thread each (deepcsrl.threads)
+                limit_blas_threads(1)
+            # the solution's environment half (the same array) starts the certification's solve
+            return _bound_or_none(certified_probability, product, solution.strategy, backend,
+                                  f"the lower bound at {discounts}",
+                                  environment_strategy=solution.strategy)
+
+        self._lower = ChildCall(lower, daemon=False) if in_child else None
+        self._lower_now = None if in_child else lower()
+
+    def finish(self, result: OptimumBounds | None, on_attempt, tolerance: float,
+               upper_backend: str) -> OptimumBounds:
+        """This attempt's bounds, combined into ``result`` (a new one if None)."""
+        product, solution, discounts = self.product, self.solution, self.discounts
+        if self._lower is not None:
+            try:
+                lower = self._lower.result()[1]
+            except ChildFailed as failure:
+                log.warning("the lower bound at %s could not be computed (%s); using the "
+                            "trivial bound there", discounts, failure)
+                lower = None
+        else:
+            lower = self._lower_now
+        lower = np.where(product.is_dummy, np.nan, 0.0 if lower is None else lower)
+        trivial = np.where(product.is_dummy, np.nan, 1.0)
+        # Where the lower bound is already the optimum, a few backups prove it: no solve.
+        upper, upper_by = proven_upper_bound(product, solution.strategy, lower,
+                                             (PROOF_MARGIN, tolerance / 2)), "proof"
+        if upper is None and not self.last:
+            # Measured (N = 5 to 10): the last setting's best response alone gives the combined
+            # upper bound to 1e-16; at N = 20 the first one's solve fails after minutes.
+            upper, upper_by = trivial, "skipped"
+            log.info("bounds at %s do not meet; the upper bound is left to the next discounts",
+                     discounts)
+        elif upper is None:
+            if isinstance(self.best_response, str):  # not solved beside the certification
+                # the solution's controller half (the same array) starts the best response
+                self.best_response = _bound_or_none(
+                    upper_bound_from_environment, product, solution.strategy, upper_backend,
+                    f"the upper bound at {discounts}", controller_strategy=solution.strategy)
+            upper, upper_by = ((trivial, "failed") if self.best_response is None
+                               else (self.best_response, "best response"))
+        attempt = BoundsAttempt(discounts, solution, lower, upper,
+                                time.perf_counter() - self.started, upper_by)
+        if on_attempt is not None:
+            on_attempt(attempt)
+        if result is None:
+            result = OptimumBounds(product, lower.copy(), upper.copy())
+        else:
+            result.lower = np.fmax(result.lower, lower)
+            result.upper = np.fmin(result.upper, upper)
+        result.attempts.append(attempt)
+        if attempt.gap <= tolerance:
+            result.certified_by = discounts
+        return result
+
+
 def optimum_bounds(
     game: StochasticGame,
     automaton: RabinAutomaton,
@@ -473,46 +556,36 @@ def optimum_bounds(
     upper_backend = "storm" if backend == "storm" else "native"
     schedule = [d if isinstance(d, Discounts) else Discounts(*d) for d in discount_schedule]
     result: OptimumBounds | None = None
+    waiting: _Attempt | None = None  # solved, its lower bound still being certified
+    warm = None  # the previous discounts' strategies, usually nearly optimal here too
     for number, discounts in enumerate(schedule, 1):
+        last = number == len(schedule)
         started = time.perf_counter()
         product = build_product(game, automaton, discounts, max_states=max_states)
-        trivial = np.where(product.is_dummy, np.nan, 1.0)
-        # warm start: the previous discounts' strategies are usually nearly optimal here too
-        solution = solve_discounted(product, initial_strategy=None if result is None
-                                    else result.attempts[-1].solution.strategy)
-        # the solution's environment half (the same array) starts the certification's solve
-        lower = _bound_or_none(certified_probability, product, solution.strategy, backend,
-                               f"the lower bound at {discounts}",
-                               environment_strategy=solution.strategy)
-        lower = np.where(product.is_dummy, np.nan, 0.0 if lower is None else lower)
-        # Where the lower bound is already the optimum, a few backups prove it: no solve.
-        upper, upper_by = proven_upper_bound(product, solution.strategy, lower,
-                                             (PROOF_MARGIN, tolerance / 2)), "proof"
-        if upper is None and number < len(schedule):
-            # Measured (N = 5 to 10): the last setting's best response alone gives the combined
-            # upper bound to 1e-16; at N = 20 the first one's solve fails after minutes.
-            upper, upper_by = trivial, "skipped"
-            log.info("bounds at %s do not meet; the upper bound is left to the next discounts",
-                     discounts)
-        elif upper is None:
-            # the solution's controller half (the same array) starts the best response
-            upper = _bound_or_none(upper_bound_from_environment, product, solution.strategy,
-                                   upper_backend, f"the upper bound at {discounts}",
-                                   controller_strategy=solution.strategy)
-            upper, upper_by = (trivial, "failed") if upper is None else (upper, "best response")
-        attempt = BoundsAttempt(discounts, solution, lower, upper, time.perf_counter() - started,
-                                upper_by)
-        if on_attempt is not None:
-            on_attempt(attempt)
-        if result is None:
-            result = OptimumBounds(product, lower.copy(), upper.copy())
-        else:
-            result.lower = np.fmax(result.lower, lower)
-            result.upper = np.fmin(result.upper, upper)
-        result.attempts.append(attempt)
-        if attempt.gap <= tolerance:
-            result.certified_by = discounts
-            break
+        parallel = product.num_states >= PARALLEL_FROM
+        if waiting is not None and not parallel:  # one thing at a time: the previous first
+            result = waiting.finish(result, on_attempt, tolerance, upper_backend)
+            if result.certified_by is not None:
+                break
+        # beside a child's certification both use one BLAS thread (two cores, two processes)
+        with blas_threads(1) if waiting is not None and parallel else nullcontext():
+            solution = solve_discounted(product, initial_strategy=warm)
+        warm = solution.strategy
+        if waiting is not None and parallel:  # certified beside this solve
+            result = waiting.finish(result, on_attempt, tolerance, upper_backend)
+            if result.certified_by is not None:
+                break  # this solve was speculative: the previous discounts settled it
+        waiting = _Attempt(product, discounts, solution, started, last, backend,
+                           in_child=parallel)
+        if last and parallel:
+            # the best response is needed unless the bounds meet (known once the lower bound
+            # is): solved beside the certification, dropped if they do
+            with blas_threads(1):
+                waiting.best_response = _bound_or_none(
+                    upper_bound_from_environment, product, solution.strategy, upper_backend,
+                    f"the upper bound at {discounts}", controller_strategy=solution.strategy)
+    if waiting is not None and (result is None or result.certified_by is None):
+        result = waiting.finish(result, on_attempt, tolerance, upper_backend)
     assert result is not None, "the discount schedule is empty"
     if result.attempts[-1].upper_by == "failed":
         _solve_skipped_best_responses(result, product, upper_backend)
