@@ -364,6 +364,8 @@ class BoundsAttempt:
     lower: np.ndarray
     upper: np.ndarray
     seconds: float
+    """Wall time from its discounted solve's start to its bounds (from
+    :data:`PARALLEL_FROM` states it overlaps the next setting's solve)."""
     upper_by: str = "best response"
     """How ``upper`` was found (:data:`UPPER_BY`)."""
 
@@ -458,13 +460,14 @@ more than they save."""
 class _Attempt:
     """One discount setting's attempt between its discounted solve and its bounds: its lower
     bound certified here or in a forked child (``in_child``), the best response solved beside it
-    if ``best_response`` is set before :meth:`finish`."""
+    where :meth:`solve_best_response` is called before :meth:`finish`."""
 
     def __init__(self, product: ProductGame, discounts: Discounts, solution: DiscountedSolution,
                  started: float, last: bool, backend: str, in_child: bool) -> None:
         self.product, self.discounts, self.solution = product, discounts, solution
         self.started, self.last = started, last
-        self.best_response: np.ndarray | None | str = "not solved"
+        self.best_response: np.ndarray | None = None  # None once solved: it failed
+        self.best_response_solved = False
 
         def lower() -> np.ndarray | None:
             if in_child:  # beside the parent's work: one BLAS thread each (deepcsrl.threads)
@@ -476,6 +479,14 @@ class _Attempt:
 
         self._lower = ChildCall(lower, daemon=False) if in_child else None
         self._lower_now = None if in_child else lower()
+
+    def solve_best_response(self, upper_backend: str) -> None:
+        """The upper bound from the controller's best response (None where it fails)."""
+        # the solution's controller half (the same array) starts the best response
+        self.best_response = _bound_or_none(
+            upper_bound_from_environment, self.product, self.solution.strategy, upper_backend,
+            f"the upper bound at {self.discounts}", controller_strategy=self.solution.strategy)
+        self.best_response_solved = True
 
     def finish(self, result: OptimumBounds | None, on_attempt, tolerance: float,
                upper_backend: str) -> OptimumBounds:
@@ -502,11 +513,8 @@ class _Attempt:
             log.info("bounds at %s do not meet; the upper bound is left to the next discounts",
                      discounts)
         elif upper is None:
-            if isinstance(self.best_response, str):  # not solved beside the certification
-                # the solution's controller half (the same array) starts the best response
-                self.best_response = _bound_or_none(
-                    upper_bound_from_environment, product, solution.strategy, upper_backend,
-                    f"the upper bound at {discounts}", controller_strategy=solution.strategy)
+            if not self.best_response_solved:  # not solved beside the certification
+                self.solve_best_response(upper_backend)
             upper, upper_by = ((trivial, "failed") if self.best_response is None
                                else (self.best_response, "best response"))
         attempt = BoundsAttempt(discounts, solution, lower, upper,
@@ -549,6 +557,10 @@ def optimum_bounds(
     ``backend="storm"``: Storm's value iteration converges slowly on the controller's
     best-response MDPs (N = 20: over 15 minutes, where native policy iteration takes ~4).
 
+    From :data:`PARALLEL_FROM` product states each setting's lower bound is certified in a forked
+    child beside the next setting's solve (the last one's beside its best response): the same
+    bounds, two cores at work.
+
     A bound the exact module cannot compute (:class:`~deepcsrl.errors.SolverError`, e.g. values
     it cannot prove) is replaced by the trivial one for that attempt — 0 below, 1 above, still
     sound — and logged; the other attempts' bounds still tighten it.
@@ -581,9 +593,7 @@ def optimum_bounds(
             # the best response is needed unless the bounds meet (known once the lower bound
             # is): solved beside the certification, dropped if they do
             with blas_threads(1):
-                waiting.best_response = _bound_or_none(
-                    upper_bound_from_environment, product, solution.strategy, upper_backend,
-                    f"the upper bound at {discounts}", controller_strategy=solution.strategy)
+                waiting.solve_best_response(upper_backend)
     if waiting is not None and (result is None or result.certified_by is None):
         result = waiting.finish(result, on_attempt, tolerance, upper_backend)
     assert result is not None, "the discount schedule is empty"
