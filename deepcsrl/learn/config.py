@@ -31,25 +31,10 @@ class DiscountCurriculum:
     """Allowed values (part of each learner config's ``RANGES``)."""
 
 
-LOSSES = ("huber", "mse")
-REPEAT_RETURNS = {"both": (CONTROLLER, ENVIRONMENT), "controller": (CONTROLLER,),
-                  "environment": (ENVIRONMENT,), "none": (), "bounds": ()}
-"""``repeat_returns`` → the players whose n-step targets run on through their own repeats
-(``bounds``: nobody's; the returns through both players' repeats bound them instead)."""
-
-
 @dataclass
-class DeepConfig(DiscountCurriculum):
-    """Hyper-parameters of deep minimax-Q: the defaults of ``agent=deep`` (registered as its
-    structured config, :mod:`deepcsrl.configs.schema`)."""
+class PlayOptions(DiscountCurriculum):
+    """How the plays run, shared by both learners' configs (which extend this)."""
 
-    total_steps: int = 60_000_000
-    """Environment steps over all plays (relabeled siblings do not count). Robust's: on 6·10⁷
-    steps seeds 0, 1 and 2 ended certified 1.0 at the start and on the grid, holding it over the
-    last four evaluations; on 4·10⁷ (the default until session 21) seed 2 ended at 0.917× on the
-    grid. Adversary needs more (README)."""
-    num_envs: int = 256
-    """Plays stepped at once."""
     episode_length: int = 1000
     """Steps before an episode is truncated (not terminal) and restarts in a random state."""
     restart_dead: bool = False
@@ -60,6 +45,32 @@ class DeepConfig(DiscountCurriculum):
     """Share of episode starts drawn among the states an evaluation certifies (the start and
     the grid's cells), the rest uniformly among all states (``focus_share`` of
     :class:`~deepcsrl.envs.batched.BatchedProductEnv`)."""
+
+    PLAY_RANGES: ClassVar[dict] = {"episode_length": (1, None, "[]"),
+                                   "evaluated_starts": (0, 1, "[]"),
+                                   **DiscountCurriculum.CURRICULUM_RANGES}
+    """Allowed values (part of each learner config's ``RANGES``)."""
+
+
+LOSSES = ("huber", "mse")
+REPEAT_RETURNS = {"both": (CONTROLLER, ENVIRONMENT), "controller": (CONTROLLER,),
+                  "environment": (ENVIRONMENT,), "none": (), "bounds": ()}
+"""``repeat_returns`` → the players whose n-step targets run on through their own repeats
+(``bounds``: nobody's; the returns through both players' repeats bound them instead)."""
+
+
+@dataclass
+class DeepConfig(PlayOptions):
+    """Hyper-parameters of deep minimax-Q: the defaults of ``agent=deep`` (registered as its
+    structured config, :mod:`deepcsrl.configs.schema`)."""
+
+    total_steps: int = 60_000_000
+    """Environment steps over all plays (relabeled siblings do not count). Robust's: on 6·10⁷
+    steps seeds 0, 1 and 2 ended certified 1.0 at the start and on the grid, holding it over the
+    last four evaluations; on 4·10⁷ (the default until session 21) seed 2 ended at 0.917× on the
+    grid. Adversary needs more (README)."""
+    num_envs: int = 256
+    """Plays stepped at once."""
     n_step: int = 32
     """Steps per play per iteration; a transition runs on through up to ``n_step`` greedy steps."""
     relabel: bool = True
@@ -189,10 +200,10 @@ class DeepConfig(DiscountCurriculum):
 
     RANGES: ClassVar[dict] = {
         **{name: (1, None, "[]") for name in (
-            "total_steps", "num_envs", "episode_length", "n_step", "hidden", "layers",
+            "total_steps", "num_envs", "n_step", "hidden", "layers",
             "buffer_size", "batch_size", "gradient_steps", "target_update_every",
             "balanced_slots")},
-        "balanced_replay": (0, 1, "[]"), "evaluated_starts": (0, 1, "[]"),
+        "balanced_replay": (0, 1, "[]"),
         "learning_starts": (0, None, "[]"), "loop_steps": (0, None, "[]"),
         "learning_rate": (0, None, "()"),
         "learning_rate_end": (0, None, "[]"), "learning_rate_decay": (0, 1, "(]"),
@@ -202,7 +213,7 @@ class DeepConfig(DiscountCurriculum):
         "epsilon_end": (0, 1, "[]"), "exploration_fraction": (0, 1, "(]"),
         "reward_scale": (0, None, "()"), "average_horizon": (0, None, "[]"),
         "exploration_repeat_mu": (0, None, "[]"),
-        **DiscountCurriculum.CURRICULUM_RANGES,
+        **PlayOptions.PLAY_RANGES,
     }
     """Allowed values, checked by :func:`deepcsrl.options.build_config` and here."""
 
@@ -222,7 +233,7 @@ class DeepConfig(DiscountCurriculum):
 
 
 @dataclass
-class TabularConfig(DiscountCurriculum):
+class TabularConfig(PlayOptions):
     """Hyper-parameters of tabular minimax-Q: the defaults of ``agent=tabular`` (registered as
     its structured config, :mod:`deepcsrl.configs.schema`). The paper's schedules are
     ε 0.5 → 0.05 and α 0.5 → 0.05; α falls to 0 here so the final greedy strategy is the
@@ -232,15 +243,6 @@ class TabularConfig(DiscountCurriculum):
     """Environment steps over all plays (about 8-10 minutes on one core)."""
     num_envs: int = 4096
     """Plays stepped at once."""
-    episode_length: int = 1000
-    """Steps before an episode is truncated (not terminal) and restarts in a random state."""
-    restart_dead: bool = False
-    """End a play that enters a dead state (its DRA state can never earn reward or accept again:
-    worth exactly 0) and restart it elsewhere, instead of spending the rest of the episode
-    there (see :class:`~deepcsrl.envs.batched.BatchedProductEnv`)."""
-    evaluated_starts: float = 0.0
-    """Share of episode starts drawn among the states an evaluation certifies (the start and
-    the grid's cells), the rest uniformly among all states."""
     epsilon_start: float = 0.5
     """ε-greedy for both players, falling linearly from this (the paper's) ..."""
     epsilon_end: float = 0.05
@@ -290,12 +292,11 @@ class TabularConfig(DiscountCurriculum):
 
     RANGES: ClassVar[dict] = {
         "total_steps": (1, None, "[]"), "num_envs": (1, None, "[]"),
-        "episode_length": (1, None, "[]"), "epsilon_start": (0, 1, "[]"),
-        "evaluated_starts": (0, 1, "[]"),
+        "epsilon_start": (0, 1, "[]"),
         "epsilon_end": (0, 1, "[]"), "alpha_start": (0, 1, "[]"), "alpha_end": (0, 1, "[]"),
         "q_init": (None, None, "[]"), "rollout_length": (1, None, "[]"), "lam": (0, 1, "[]"),
         "action_gap": (0, 1, "[)"), "average_horizon": (0, None, "[]"),
-        **DiscountCurriculum.CURRICULUM_RANGES,
+        **PlayOptions.PLAY_RANGES,
     }
     """Allowed values, checked by :func:`deepcsrl.options.build_config` and here."""
 
