@@ -3,6 +3,9 @@ forked child beside the next setting's solve (and the last one's best response).
 those of one thing at a time, and a certification the child cannot finish falls back to the
 trivial bound, as in one process."""
 
+import multiprocessing
+import time
+
 import numpy as np
 import pytest
 from case_studies import case_study
@@ -63,3 +66,26 @@ def test_a_certification_the_child_cannot_compute_gives_the_trivial_bound(monkey
     real = ~result.product.is_dummy
     assert (result.lower[real] == 0).all()  # sound: nothing was certified
     assert len(result.attempts) == len(SCHEDULE)
+
+
+def test_an_interrupted_solve_leaves_no_child_certifying(monkeypatch):
+    game, formula = case_study("robust")
+    solves = []
+    real_solve = certify_module.solve_discounted
+
+    def second_fails(*args, **kwargs):
+        solves.append(1)
+        if len(solves) == 2:
+            raise KeyboardInterrupt  # the user stops the solve during the second setting
+        return real_solve(*args, **kwargs)
+
+    def slow_certification(*args, **kwargs):
+        time.sleep(60)
+
+    monkeypatch.setattr(certify_module, "solve_discounted", second_fails)
+    monkeypatch.setattr(certify_module, "certified_probability", slow_certification)
+    started = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        bounds(monkeypatch, game, formula, True)
+    assert not multiprocessing.active_children()  # the child was killed, not waited for
+    assert time.perf_counter() - started < 30

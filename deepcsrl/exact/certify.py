@@ -480,6 +480,11 @@ class _Attempt:
         self._lower = ChildCall(lower, daemon=False) if in_child else None
         self._lower_now = None if in_child else lower()
 
+    def cancel(self) -> None:
+        """Stop the child's certification if it still runs (the solve was interrupted)."""
+        if self._lower is not None:
+            self._lower.cancel()
+
     def solve_best_response(self, upper_backend: str) -> None:
         """The upper bound from the controller's best response (None where it fails)."""
         # the solution's controller half (the same array) starts the best response
@@ -570,30 +575,35 @@ def optimum_bounds(
     result: OptimumBounds | None = None
     waiting: _Attempt | None = None  # solved, its lower bound still being certified
     warm = None  # the previous discounts' strategies, usually nearly optimal here too
-    for number, discounts in enumerate(schedule, 1):
-        last = number == len(schedule)
-        started = time.perf_counter()
-        product = build_product(game, automaton, discounts, max_states=max_states)
-        parallel = product.num_states >= PARALLEL_FROM
-        if waiting is not None and not parallel:  # one thing at a time: the previous first
-            result = waiting.finish(result, on_attempt, tolerance, upper_backend)
-            if result.certified_by is not None:
-                break
-        # beside a child's certification both use one BLAS thread (two cores, two processes)
-        with blas_threads(1) if waiting is not None and parallel else nullcontext():
-            solution = solve_discounted(product, initial_strategy=warm)
-        warm = solution.strategy
-        if waiting is not None and parallel:  # certified beside this solve
-            result = waiting.finish(result, on_attempt, tolerance, upper_backend)
-            if result.certified_by is not None:
-                break  # this solve was speculative: the previous discounts settled it
-        waiting = _Attempt(product, discounts, solution, started, last, backend,
-                           in_child=parallel)
-        if last and parallel:
-            # the best response is needed unless the bounds meet (known once the lower bound
-            # is): solved beside the certification, dropped if they do
-            with blas_threads(1):
-                waiting.solve_best_response(upper_backend)
+    try:  # an interrupted solve (Ctrl-C, an error) leaves no child certifying behind
+        for number, discounts in enumerate(schedule, 1):
+            last = number == len(schedule)
+            started = time.perf_counter()
+            product = build_product(game, automaton, discounts, max_states=max_states)
+            parallel = product.num_states >= PARALLEL_FROM
+            if waiting is not None and not parallel:  # one thing at a time: the previous first
+                result = waiting.finish(result, on_attempt, tolerance, upper_backend)
+                if result.certified_by is not None:
+                    break
+            # beside a child's certification both use one BLAS thread (two cores, two processes)
+            with blas_threads(1) if waiting is not None and parallel else nullcontext():
+                solution = solve_discounted(product, initial_strategy=warm)
+            warm = solution.strategy
+            if waiting is not None and parallel:  # certified beside this solve
+                result = waiting.finish(result, on_attempt, tolerance, upper_backend)
+                if result.certified_by is not None:
+                    break  # this solve was speculative: the previous discounts settled it
+            waiting = _Attempt(product, discounts, solution, started, last, backend,
+                               in_child=parallel)
+            if last and parallel:
+                # the best response is needed unless the bounds meet (known once the lower bound
+                # is): solved beside the certification, dropped if they do
+                with blas_threads(1):
+                    waiting.solve_best_response(upper_backend)
+    except BaseException:
+        if waiting is not None:
+            waiting.cancel()
+        raise
     if waiting is not None and (result is None or result.certified_by is None):
         result = waiting.finish(result, on_attempt, tolerance, upper_backend)
     assert result is not None, "the discount schedule is empty"
