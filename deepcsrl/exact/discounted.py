@@ -141,7 +141,16 @@ players chase each other (Pollatschek–Avi-Itzhak's iteration, which can cycle)
 until the rounds ran out, 106 solves with 100 rounds."""
 
 
-def solve_discounted(product: ProductGame, tolerance: float = 1e-11, warm_sweeps: int = 100,
+WARM_SWEEPS = 200
+"""Value-iteration sweeps whose greedy strategies start :func:`solve_discounted`. A sweep costs
+~1/60 of a linear solve and the sweeps carry the first values further across the product: N = 20
+at the first setting's discounts 15 linear solves (12.0–12.7 s) with 200 sweeps against 26
+(19.1–20.5 s) with 100 or 150 and 17 with 250; N = 10 13 solves either way (+0.05 s); adversary
+5 × 5 11 against 14 (session 31, docs/findings.md)."""
+
+
+def solve_discounted(product: ProductGame, tolerance: float = 1e-11,
+                     warm_sweeps: int = WARM_SWEEPS,
                      max_iterations: int = 10_000,
                      initial_strategy: np.ndarray | None = None,
                      lookahead: int = LOOKAHEAD,
