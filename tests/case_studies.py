@@ -11,3 +11,12 @@ def case_study(case: str):
     if case == "robust":
         return robust_game(load_map("robust")).game, PHI1
     return adversary_game(load_map("adversary")).game, PHI2
+
+
+def case_study_product(case: str):
+    """The product game of :func:`case_study` ``case`` at the paper's discounts."""
+    from deepcsrl.logic import translate
+    from deepcsrl.product import build_product
+
+    game, formula = case_study(case)
+    return build_product(game, translate(formula))

@@ -6,7 +6,7 @@ in fewer linear solves where improvements must travel across the product."""
 
 import numpy as np
 import pytest
-from case_studies import case_study
+from case_studies import case_study_product
 from fixed_points import assert_same_solution
 from random_games import random_game
 
@@ -32,8 +32,7 @@ def test_lookahead_gives_hoffman_karps_values_on_random_games(seed):
 
 @pytest.mark.parametrize("case", ["robust", "adversary"])
 def test_lookahead_solves_the_case_studies_in_fewer_linear_solves(case):
-    game, formula = case_study(case)
-    product = build_product(game, translate(formula))  # the paper's discounts
+    product = case_study_product(case)  # the paper's discounts
     one_step = solve_discounted(product, lookahead=1)
     ahead = solve_discounted(product)
     assert_same_solution(product, ahead, one_step)
@@ -43,6 +42,5 @@ def test_lookahead_solves_the_case_studies_in_fewer_linear_solves(case):
 
 
 def test_a_lookahead_below_one_is_refused():
-    game, formula = case_study("robust")
     with pytest.raises(ValueError, match="lookahead must be at least 1"):
-        solve_discounted(build_product(game, translate(formula)), lookahead=0)
+        solve_discounted(case_study_product("robust"), lookahead=0)

@@ -6,7 +6,7 @@ value-iteration and from given starts, and on both case studies."""
 
 import numpy as np
 import pytest
-from case_studies import case_study
+from case_studies import case_study_product
 from fixed_points import assert_same_solution
 from random_games import random_game
 
@@ -34,8 +34,7 @@ def test_optimistic_rounds_give_hoffman_karps_values_on_random_games(seed):
 
 @pytest.mark.parametrize("case", ["robust", "adversary"])
 def test_optimistic_rounds_solve_the_case_studies(case):
-    game, formula = case_study(case)
-    product = build_product(game, translate(formula))  # the paper's discounts
+    product = case_study_product(case)  # the paper's discounts
     exact = solve_discounted(product, optimistic_rounds=0)
     optimistic = solve_discounted(product)
     assert_same_solution(product, optimistic, exact)

@@ -6,7 +6,7 @@ adversary case study the default's start takes fewer linear solves than none."""
 
 import numpy as np
 import pytest
-from case_studies import case_study
+from case_studies import case_study_product
 from fixed_points import assert_same_solution
 from random_games import random_game
 
@@ -30,8 +30,7 @@ def test_any_count_of_warm_sweeps_gives_the_same_solution_on_random_games(seed):
 
 @pytest.mark.parametrize("case", ["robust", "adversary"])
 def test_the_default_warm_start_solves_the_case_studies(case):
-    game, formula = case_study(case)
-    product = build_product(game, translate(formula))  # the paper's discounts
+    product = case_study_product(case)  # the paper's discounts
     cold = solve_discounted(product, warm_sweeps=0)
     warm = solve_discounted(product)
     assert_same_solution(product, warm, cold)
