@@ -1,6 +1,7 @@
-"""Averaged learners (``average_horizon``): deep minimax-Q's exponential moving average of the
-online weights and tabular minimax-Q's of the Q-table, which the run's values and strategy read,
-kept in checkpoints."""
+"""Averaged learners (``average_horizon``, ``average_from``): deep minimax-Q's exponential moving
+average of the online weights or their uniform mean over the end of the run, and tabular
+minimax-Q's exponential average of the Q-table, which the run's values and strategy read, kept
+in checkpoints."""
 
 import copy
 
@@ -19,12 +20,14 @@ from deepcsrl.product import Discounts, build_product
 PLAYS, STEPS = 16, 4  # one iteration = 64 env steps
 
 
-def learner_after(iterations: int, average_horizon: int, seed: int = 0):
+def learner_after(iterations: int, average_horizon: int, seed: int = 0,
+                  average_from: float | None = None):
     product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
     env = BatchedProductEnv(product, PLAYS, max_steps=20, seed=seed)
     config = DeepConfig(total_steps=PLAYS * STEPS * iterations, num_envs=PLAYS, n_step=STEPS,
                         hidden=8, buffer_size=1000, batch_size=32, learning_starts=0,
-                        gradient_steps=2, average_horizon=average_horizon)
+                        gradient_steps=2, average_horizon=average_horizon,
+                        average_from=average_from)
     learner = DeepLearner(env, config, product_features(env, one_hot_game_features(4)), seed)
     env.reset()
     return env, config, learner
@@ -80,6 +83,45 @@ def test_a_checkpoint_carries_the_average_and_continues_bit_for_bit():
     train_deep(env2, config, resumed)
     for a, b in zip(weights(learner.averaged), weights(resumed.averaged)):
         assert torch.equal(a, b)
+
+
+@pytest.mark.parametrize("average_horizon", [0, 2 * PLAYS * STEPS])
+def test_the_window_average_is_the_uniform_mean_of_its_iterates(average_horizon):
+    # 10 iterations, the window from 0.6 of the run: the mean of the online weights at the ends
+    # of iterations 7-10, whatever came before it (an exponential average or none)
+    env, config, learner = learner_after(10, average_horizon, average_from=0.6)
+    iterates = []
+    train_deep(env, config, learner, on_iteration=lambda learner, stats: iterates.append(
+        weights(learner.network)), log_every=1)
+    assert len(iterates) == 10
+    window = iterates[6:]
+    for average, *ends in zip(weights(learner.averaged), *window):
+        torch.testing.assert_close(average, torch.stack(ends).mean(0))
+    # a mean, not the last iterate
+    assert not torch.allclose(weights(learner.averaged)[0], iterates[-1][0])
+
+
+def test_a_checkpoint_inside_the_window_continues_the_same_mean():
+    env, config, learner = learner_after(8, average_horizon=0, average_from=0.25)
+    half = copy.deepcopy(config)
+    half.total_steps //= 2  # stops after 4 iterations, two of them in the window
+    train_deep(env, half, learner)
+    saved = copy.deepcopy(learner.state_dict())
+    env_state = (env.state.clone(), env.elapsed.clone(), env.generator.get_state())
+    train_deep(env, config, learner)
+
+    env2, _, resumed = learner_after(8, average_horizon=0, seed=5, average_from=0.25)
+    resumed.load_state_dict(saved)
+    env2.state, env2.elapsed = env_state[0], env_state[1]
+    env2.generator.set_state(env_state[2])
+    train_deep(env2, config, resumed)
+    for a, b in zip(weights(learner.averaged), weights(resumed.averaged)):
+        assert torch.equal(a, b)
+
+
+def test_a_window_that_starts_at_the_end_is_refused():
+    with pytest.raises(ValueError, match="average_from"):
+        DeepConfig(average_from=1.0)
 
 
 def test_a_checkpoint_without_an_average_is_refused_by_an_averaging_learner():

@@ -181,6 +181,13 @@ class DeepConfig(PlayOptions):
     iterate averaging): with it, :meth:`DeepLearner.q_values` and the run's strategy read the
     averaged network, which averages out the noise of the last gradient steps. Acting and
     targets still use the online and target networks. 0: no average."""
+    average_from: float | None = None
+    """Fraction of the run from which the reported network is the uniform mean of the online
+    weights at the end of every iteration since (stochastic weight averaging, Izmailov et al.,
+    UAI 2018) instead of the exponential average: every iteration of the window weighs the
+    same, so the mean spans the whole window while lagging its last weights by only half its
+    length (an exponential average lags by its whole horizon). Before it the reported network
+    is ``average_horizon``'s average (or the online network, with 0). null: no window."""
     consistent: bool = True
     """Self-loop-consistent n-step targets (see :func:`n_step_transitions`): a greedy run that
     returns to its start state bootstraps from the action it took there, so that a stall the
@@ -212,7 +219,7 @@ class DeepConfig(PlayOptions):
         "max_grad_norm": (0, None, "()"), "epsilon_start": (0, 1, "[]"),
         "epsilon_end": (0, 1, "[]"), "exploration_fraction": (0, 1, "(]"),
         "reward_scale": (0, None, "()"), "average_horizon": (0, None, "[]"),
-        "exploration_repeat_mu": (0, None, "[]"),
+        "average_from": (0, 1, "[)"), "exploration_repeat_mu": (0, None, "[]"),
         **PlayOptions.PLAY_RANGES,
     }
     """Allowed values, checked by :func:`deepcsrl.options.build_config` and here."""

@@ -39,6 +39,7 @@ automaton-derived rewards and discounts, and the categorical features of states.
 from __future__ import annotations
 
 import copy as copying
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -79,8 +80,9 @@ class DeepLearner:
                                 config.layer_norm).to(env.device)
         self.target = copying.deepcopy(self.network).requires_grad_(False)
         # the reported network: an average of the online weights (or the online network itself)
+        averaging = config.average_horizon > 0 or config.average_from is not None
         self.averaged = (copying.deepcopy(self.network).requires_grad_(False)
-                         if config.average_horizon > 0 else None)
+                         if averaging else None)
         self.optimizer = adam(self.network.parameters(), config.learning_rate, config.fused_adam)
         bounds = config.repeat_returns == "bounds"  # rows keep their bounding transitions
         self.buffer = ReplayBuffer(config.buffer_size, env.num_actions, env.device, bounds)
@@ -175,6 +177,22 @@ def follow(slow: nn.Module, fast: nn.Module, weight: float) -> None:
     averaging: the target network, and the weight average)."""
     for p_slow, p_fast in zip(slow.parameters(), fast.parameters()):
         p_slow.lerp_(p_fast, weight)
+
+
+def average_weight(config: DeepConfig, env_steps: int, iteration_steps: int) -> float:
+    """The weight with which the reported average moves to the online weights at the end of
+    the iteration that brought the run to ``env_steps``: ``1/k`` for the ``k``-th iteration
+    ending inside ``average_from``'s window (the first copies the online weights: a uniform
+    mean of the window's iterates), else ``iteration_steps / average_horizon`` (exponential),
+    or 1 with neither (the online network itself). Computed from ``env_steps`` alone, so a
+    resumed run continues the same mean."""
+    if config.average_from is not None:
+        window_start = config.average_from * config.total_steps
+        if env_steps > window_start:
+            return 1.0 / math.ceil((env_steps - window_start) / iteration_steps)
+    if config.average_horizon > 0:
+        return min(1.0, iteration_steps / config.average_horizon)
+    return 1.0
 
 
 def n_step_transitions(rewards, discounts, states, next_states, greedy_taken, cut,
@@ -475,7 +493,7 @@ def train_deep(
             learner.env_steps += N * T
 
             if learner.averaged is not None:  # the reported network follows the online one
-                follow(learner.averaged, network, min(1.0, N * T / config.average_horizon))
+                follow(learner.averaged, network, average_weight(config, learner.env_steps, N * T))
 
             iteration = learner.env_steps // (N * T)
             if on_iteration is not None and iteration % log_every == 0:

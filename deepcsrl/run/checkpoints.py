@@ -48,7 +48,7 @@ def write_checkpoint(path: Path, state: dict, extra: dict) -> None:
 
 
 RUN_IDENTITY_AGENT_KEYS = ("name", "num_envs", "hidden", "layers", "layer_norm", "encoding",
-                           "buffer_size", "average_horizon")
+                           "buffer_size", "average_horizon", "average_from")
 """Agent options that define a run's learner: a checkpoint cannot continue under others."""
 
 
