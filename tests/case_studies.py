@@ -13,10 +13,11 @@ def case_study(case: str):
     return adversary_game(load_map("adversary")).game, PHI2
 
 
-def case_study_product(case: str):
-    """The product game of :func:`case_study` ``case`` at the paper's discounts."""
+def case_study_product(case: str, discounts=None):
+    """The product game of :func:`case_study` ``case`` at ``discounts`` (a
+    :class:`~deepcsrl.product.Discounts`; default: the paper's)."""
     from deepcsrl.logic import translate
     from deepcsrl.product import build_product
 
     game, formula = case_study(case)
-    return build_product(game, translate(formula))
+    return build_product(game, translate(formula), discounts)

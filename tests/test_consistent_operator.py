@@ -10,7 +10,7 @@ bootstraps from ``Q(x, a)`` instead of ``V(x)``.
 
 import numpy as np
 import pytest
-from case_studies import case_study
+from case_studies import case_study_product
 from fixed_points import consistent_fixed_point, greedy_controller
 from random_games import random_game
 
@@ -22,10 +22,9 @@ from deepcsrl.product import Discounts, build_product
 
 @pytest.mark.parametrize("case", ["robust", "adversary"])
 def test_case_studies_greedy_strategy_of_the_fixed_point_is_optimal(case):
-    game, formula = case_study(case)
     discounts = Discounts(0.9, 0.99, 0.9999) if case == "robust" else Discounts(0.99, 0.999,
                                                                                  0.99999)
-    product = build_product(game, translate(formula), discounts)
+    product = case_study_product(case, discounts)
     optimum = certified_probability(product, solve_discounted(product).strategy)
     q = consistent_fixed_point(product, iterations=3000)
     certified = certified_probability(product, greedy_controller(product, q))

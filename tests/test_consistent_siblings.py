@@ -5,21 +5,19 @@ copy (bootstraps from its own action) instead of a one-step sibling worth ``≈ 
 import numpy as np
 import pytest
 import torch
-from case_studies import case_study
+from case_studies import case_study_product
 
 from deepcsrl.envs import BatchedProductEnv
 from deepcsrl.exact import q_values, solve_discounted
 from deepcsrl.games import CONTROLLER, ENVIRONMENT, load_map, robust_game
 from deepcsrl.learn.deep import answered_siblings
 from deepcsrl.learn.relabel import Relabeler
-from deepcsrl.logic import translate
-from deepcsrl.product import Discounts, build_product
+from deepcsrl.product import Discounts
 
 
 @pytest.fixture(scope="module")
 def robust():
-    game, formula = case_study("robust")  # φ1: 4 DRA states, 1 pair
-    return build_product(game, translate(formula), Discounts(0.9, 0.99, 0.9999))
+    return case_study_product("robust", Discounts(0.9, 0.99, 0.9999))  # φ1: 4 DRA states, 1 pair
 
 
 def random_rollout(env, steps):

@@ -4,17 +4,14 @@ import numpy as np
 import pytest
 
 pytest.importorskip("pettingzoo")
-from case_studies import case_study  # noqa: E402
+from case_studies import case_study_product  # noqa: E402
 from pettingzoo.test import api_test  # noqa: E402
 
 from deepcsrl.envs.pettingzoo_env import ProductGameAEC  # noqa: E402
-from deepcsrl.logic import translate  # noqa: E402
-from deepcsrl.product import build_product  # noqa: E402
 
 
 def aec(case: str, **kwargs) -> ProductGameAEC:
-    game, formula = case_study(case)
-    return ProductGameAEC(build_product(game, translate(formula)), **kwargs)
+    return ProductGameAEC(case_study_product(case), **kwargs)
 
 
 @pytest.mark.parametrize("case", ["robust", "adversary"])

@@ -3,7 +3,7 @@ give the same values, mixing breaks a stall the environment could hold, bad inpu
 
 import numpy as np
 import pytest
-from case_studies import case_study
+from case_studies import case_study_product
 
 from deepcsrl.errors import DeepCSRLError
 from deepcsrl.exact import certified_probability, solve_discounted
@@ -20,8 +20,7 @@ def one_hot(product, strategy):
 
 @pytest.mark.parametrize("case", ["robust", "adversary"])
 def test_one_hot_distributions_certify_like_pure_strategies(case):
-    game, formula = case_study(case)
-    product = build_product(game, translate(formula))
+    product = case_study_product(case)
     strategy = solve_discounted(product).strategy
     np.testing.assert_array_equal(certified_probability(product, one_hot(product, strategy)),
                                   certified_probability(product, strategy))

@@ -3,7 +3,7 @@ there (the probability at a state depends only on what the strategy can reach fr
 
 import numpy as np
 import pytest
-from case_studies import case_study
+from case_studies import case_study_product
 from random_games import random_game, random_strategy
 
 from deepcsrl.exact import certified_probability, solve_discounted
@@ -36,16 +36,14 @@ def test_random_games_restricted_equals_full():
 
 @pytest.mark.parametrize("case", ["robust", "adversary"])
 def test_case_studies_restricted_equals_full(case):
-    game, formula = case_study(case)
-    product = build_product(game, translate(formula))
+    product = case_study_product(case)
     strategy = solve_discounted(product).strategy
     solved = check(product, strategy, [product.start])
     assert solved.sum() < product.num_states
 
 
 def test_mixed_strategies_are_restricted_too():
-    game, formula = case_study("robust")
-    product = build_product(game, translate(formula))
+    product = case_study_product("robust")
     rng = np.random.default_rng(0)
     weights = rng.random(product.action_mask.shape) * product.action_mask
     weights[:, product.num_game_actions:] = 0  # ε-switches stay pure (none here: one pair)

@@ -6,7 +6,7 @@ import logging
 
 import numpy as np
 import pytest
-from case_studies import case_study
+from case_studies import case_study_product
 from random_games import random_game, random_strategy
 
 from deepcsrl.configs import compose
@@ -64,8 +64,7 @@ def test_backends_agree_on_random_games_certification_and_best_response():
 
 @pytest.mark.parametrize("case", ["robust", "adversary"])
 def test_backends_agree_on_the_case_studies_optimal_strategies(case):
-    game, formula = case_study(case)
-    product = build_product(game, translate(formula))
+    product = case_study_product(case)
     strategy = solve_discounted(product).strategy
     native = certified_probability(product, strategy, backend="native")
     storm = certified_probability(product, strategy, backend="storm")
