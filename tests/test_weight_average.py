@@ -67,16 +67,20 @@ def test_without_a_horizon_the_online_network_is_reported():
     assert "averaged" not in learner.state_dict()
 
 
-def test_a_checkpoint_carries_the_average_and_continues_bit_for_bit():
-    env, config, learner = learner_after(6, average_horizon=4 * PLAYS * STEPS)
+@pytest.mark.parametrize("average", [
+    dict(average_horizon=4 * PLAYS * STEPS),  # exponential
+    dict(average_horizon=0, average_from=0.25),  # uniform from iteration 3: 2 before the stop
+])
+def test_a_checkpoint_carries_the_average_and_continues_bit_for_bit(average):
+    env, config, learner = learner_after(8, **average)
     half = copy.deepcopy(config)
-    half.total_steps //= 2
+    half.total_steps //= 2  # stops after 4 iterations
     train_deep(env, half, learner)
     saved = copy.deepcopy(learner.state_dict())
     env_state = (env.state.clone(), env.elapsed.clone(), env.generator.get_state())
     train_deep(env, config, learner)
 
-    env2, _, resumed = learner_after(6, average_horizon=4 * PLAYS * STEPS, seed=5)
+    env2, _, resumed = learner_after(8, seed=5, **average)
     resumed.load_state_dict(saved)
     env2.state, env2.elapsed = env_state[0], env_state[1]
     env2.generator.set_state(env_state[2])
@@ -99,24 +103,6 @@ def test_the_window_average_is_the_uniform_mean_of_its_iterates(average_horizon)
         torch.testing.assert_close(average, torch.stack(ends).mean(0))
     # a mean, not the last iterate
     assert not torch.allclose(weights(learner.averaged)[0], iterates[-1][0])
-
-
-def test_a_checkpoint_inside_the_window_continues_the_same_mean():
-    env, config, learner = learner_after(8, average_horizon=0, average_from=0.25)
-    half = copy.deepcopy(config)
-    half.total_steps //= 2  # stops after 4 iterations, two of them in the window
-    train_deep(env, half, learner)
-    saved = copy.deepcopy(learner.state_dict())
-    env_state = (env.state.clone(), env.elapsed.clone(), env.generator.get_state())
-    train_deep(env, config, learner)
-
-    env2, _, resumed = learner_after(8, average_horizon=0, seed=5, average_from=0.25)
-    resumed.load_state_dict(saved)
-    env2.state, env2.elapsed = env_state[0], env_state[1]
-    env2.generator.set_state(env_state[2])
-    train_deep(env2, config, resumed)
-    for a, b in zip(weights(learner.averaged), weights(resumed.averaged)):
-        assert torch.equal(a, b)
 
 
 def test_a_window_that_starts_at_the_end_is_refused():
