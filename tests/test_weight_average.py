@@ -69,12 +69,13 @@ def test_without_a_horizon_the_online_network_is_reported():
 
 @pytest.mark.parametrize("average", [
     dict(average_horizon=4 * PLAYS * STEPS),  # exponential
-    dict(average_horizon=0, average_from=0.25),  # uniform from iteration 3: 2 before the stop
+    dict(average_horizon=0, average_from=0.25),  # uniform: the stop falls inside the window
 ])
 def test_a_checkpoint_carries_the_average_and_continues_bit_for_bit(average):
     env, config, learner = learner_after(8, **average)
     half = copy.deepcopy(config)
-    half.total_steps //= 2  # stops after 4 iterations
+    half.total_steps //= 2  # stops after 4 iterations (its window, like every schedule, is a
+    # fraction of its own total_steps: from iteration 2)
     train_deep(env, half, learner)
     saved = copy.deepcopy(learner.state_dict())
     env_state = (env.state.clone(), env.elapsed.clone(), env.generator.get_state())
