@@ -300,14 +300,16 @@ def rollout_transitions(played: Rollout, owner: torch.Tensor,
     :func:`tightened_targets`)."""
     state = played.state
     repeating = config.exploration_repeat_mu > 0
+    # which moves a transition runs on through: greedy ones (Watkins), or every one
+    runs_on = torch.ones_like(played.greedy) if config.uncorrected_returns else played.greedy
 
     def transitions(players) -> dict[str, torch.Tensor]:
         """The returns running on through ``players``' own repeats."""
         repeats = ({"repeated": played.repeated, "owner": owner[state],
                     "repeat_players": players} if repeating else {})
         returns, products, ends, loops = n_step_transitions(
-            played.reward, played.discount, state, played.next_state, played.greedy,
-            played.ended, config.consistent, **repeats, loop_steps=config.loop_steps)
+            played.reward, played.discount, state, played.next_state, runs_on, played.ended,
+            config.consistent, **repeats, loop_steps=config.loop_steps)
         return {"reward": returns.view(-1), "discount": products.view(-1),
                 "next_state": ends.view(-1), "loop": loops.view(-1)}
 

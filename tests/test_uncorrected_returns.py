@@ -1,0 +1,45 @@
+"""``uncorrected_returns``: n-step transitions run on through every exploratory move, not only
+through greedy ones (DQN's and Rainbow's n-step returns; Peng's Q(λ) with λ = 1)."""
+
+import pytest
+import torch
+from test_deep_minimax_q import certified_after_learning_the_tiny_game
+from test_repeat_bounds import one_play
+
+from deepcsrl.learn.deep import DeepConfig, rollout_transitions
+
+
+def rows(**options) -> dict[str, torch.Tensor]:
+    """The replay rows of :func:`one_play` (explorations at steps 0, 2, 3 and 5)."""
+    played, owner = one_play()
+    config = DeepConfig(exploration_repeat_mu=2.0, consistent=False, relabel=False, **options)
+    return rollout_transitions(played, owner, config)
+
+
+def test_every_transition_runs_on_to_the_rollout_s_end_through_exploration():
+    uncorrected = rows(uncorrected_returns=True)
+    assert uncorrected["next_state"].tolist() == [6] * 6
+    # step t's return is the discounted sum of the rewards 2^t ... 32, each step discounting 0.5
+    expected = [sum(2.0 ** u * 0.5 ** (u - t) for u in range(t, 6)) for t in range(6)]
+    assert uncorrected["reward"].tolist() == pytest.approx(expected)
+    assert uncorrected["discount"].tolist() == pytest.approx([0.5 ** (6 - t) for t in range(6)])
+    # Watkins' returns (the default) stop before every exploratory move that no repeat covers
+    assert rows()["next_state"].tolist() == [3, 2, 3, 6, 5, 6]
+
+
+def test_uncorrected_returns_stop_at_a_restart():
+    played, owner = one_play()
+    played.truncated[2, 0] = True  # the play restarts after step 2
+    config = DeepConfig(consistent=False, relabel=False, uncorrected_returns=True)
+    ends = rollout_transitions(played, owner, config)["next_state"]
+    assert ends.tolist() == [3, 3, 3, 6, 6, 6]
+
+
+def test_repeat_bounds_are_refused_with_uncorrected_returns():
+    with pytest.raises(ValueError, match="uncorrected_returns=true needs repeat_returns"):
+        DeepConfig(uncorrected_returns=True, repeat_returns="bounds", exploration_repeat_mu=2.0)
+
+
+@pytest.mark.slow  # ~10 s; CI runs it (.ci/run)
+def test_the_deep_learner_learns_a_tiny_game_to_its_optimum_with_uncorrected_returns():
+    assert certified_after_learning_the_tiny_game(uncorrected_returns=True) == pytest.approx(0.6)
