@@ -1,5 +1,6 @@
-"""``uncorrected_returns``: n-step transitions run on through every exploratory move, not only
-through greedy ones (DQN's and Rainbow's n-step returns; Peng's Q(λ) with λ = 1)."""
+"""``uncorrected_returns``: n-step transitions run on through the exploratory moves of the players
+named, not only through greedy ones (DQN's and Rainbow's n-step returns; Peng's Q(λ) with
+λ = 1)."""
 
 import pytest
 import torch
@@ -16,8 +17,8 @@ def rows(**options) -> dict[str, torch.Tensor]:
     return rollout_transitions(played, owner, config)
 
 
-def test_every_transition_runs_on_to_the_rollout_s_end_through_exploration():
-    uncorrected = rows(uncorrected_returns=True)
+def test_every_transition_runs_on_to_the_rollout_s_end_through_both_players_exploration():
+    uncorrected = rows(uncorrected_returns="both")
     assert uncorrected["next_state"].tolist() == [6] * 6
     # step t's return is the discounted sum of the rewards 2^t ... 32, each step discounting 0.5
     expected = [sum(2.0 ** u * 0.5 ** (u - t) for u in range(t, 6)) for t in range(6)]
@@ -27,19 +28,28 @@ def test_every_transition_runs_on_to_the_rollout_s_end_through_exploration():
     assert rows()["next_state"].tolist() == [3, 2, 3, 6, 5, 6]
 
 
+def test_returns_run_on_through_the_named_player_s_explorations_only():
+    # the controller explores at step 0 (repeating at 2), the environment at 3 (repeating at 5);
+    # a transition from step 0 itself always starts, whoever explored there
+    assert rows(uncorrected_returns="environment")["next_state"].tolist() == [6, 2, 6, 6, 6, 6]
+    assert rows(uncorrected_returns="controller")["next_state"].tolist() == [3, 3, 3, 6, 5, 6]
+
+
 def test_uncorrected_returns_stop_at_a_restart():
     played, owner = one_play()
     played.truncated[2, 0] = True  # the play restarts after step 2
-    config = DeepConfig(consistent=False, relabel=False, uncorrected_returns=True)
+    config = DeepConfig(consistent=False, relabel=False, uncorrected_returns="both")
     ends = rollout_transitions(played, owner, config)["next_state"]
     assert ends.tolist() == [3, 3, 3, 6, 6, 6]
 
 
-def test_repeat_bounds_are_refused_with_uncorrected_returns():
-    with pytest.raises(ValueError, match="uncorrected_returns=true needs repeat_returns"):
-        DeepConfig(uncorrected_returns=True, repeat_returns="bounds", exploration_repeat_mu=2.0)
+def test_bad_uncorrected_returns_are_refused():
+    with pytest.raises(ValueError, match="uncorrected_returns other than none needs"):
+        DeepConfig(uncorrected_returns="both", repeat_returns="bounds", exploration_repeat_mu=2.0)
+    with pytest.raises(ValueError, match="uncorrected_returns='all' is not one of"):
+        DeepConfig(uncorrected_returns="all")
 
 
 @pytest.mark.slow  # ~10 s; CI runs it (.ci/run)
 def test_the_deep_learner_learns_a_tiny_game_to_its_optimum_with_uncorrected_returns():
-    assert certified_after_learning_the_tiny_game(uncorrected_returns=True) == pytest.approx(0.6)
+    assert certified_after_learning_the_tiny_game(uncorrected_returns="both") == pytest.approx(0.6)

@@ -57,6 +57,9 @@ REPEAT_RETURNS = {"both": (CONTROLLER, ENVIRONMENT), "controller": (CONTROLLER,)
                   "environment": (ENVIRONMENT,), "none": (), "bounds": ()}
 """``repeat_returns`` → the players whose n-step targets run on through their own repeats
 (``bounds``: nobody's; the returns through both players' repeats bound them instead)."""
+UNCORRECTED_RETURNS = {name: REPEAT_RETURNS[name] for name in ("both", "controller",
+                                                                 "environment", "none")}
+"""``uncorrected_returns`` → the players whose exploratory moves n-step targets run on through."""
 
 
 @dataclass
@@ -162,13 +165,14 @@ class DeepConfig(PlayOptions):
     to play it, so its return bounds the controller's Q from below and the environment's from
     above). A wait still learns its repeated return; a move whose repeat runs into trouble is no
     longer dragged below its value by it."""
-    uncorrected_returns: bool = False
-    """n-step transitions run on through every exploratory move of either player (uncorrected
-    n-step returns, as in DQN's and Rainbow's; Peng's Q(λ) with λ = 1, Kozuno et al., AISTATS
-    2021), not only through greedy ones (Watkins). A return then carries a value over the whole
-    ``n_step`` instead of the ~1/ε steps to the next exploratory move, at the price of learning
-    the ε-greedy plays' values rather than the greedy ones' (a bias that vanishes with ε). With
-    it ``repeat_returns`` changes nothing (every move runs on) and ``bounds`` is refused."""
+    uncorrected_returns: str = "none"
+    """Whose exploratory moves the n-step transitions run on through (uncorrected n-step
+    returns, as DQN's and Rainbow's; Peng's Q(λ) with λ = 1, Kozuno et al., AISTATS 2021) —
+    ``both`` players', only the ``controller``'s or the ``environment``'s — instead of stopping
+    before them (``none``: Watkins). A return then carries a value further than the ~1/ε steps
+    to the next exploratory move, but it is the value of play in which that player explores: a
+    lower estimate of Q* through the controller's explorations, an upper one through the
+    environment's. With any but ``none``, ``repeat_returns=bounds`` is refused."""
     act_ahead: bool = False
     """Start each rollout before the iteration's gradient steps and store it after them (the
     gradient steps learn from the rollouts before it; the rollout acts with the weights the
@@ -240,9 +244,12 @@ class DeepConfig(PlayOptions):
         if self.repeat_returns not in REPEAT_RETURNS:
             raise ValueError(f"repeat_returns={self.repeat_returns!r} is not one of "
                              f"{tuple(REPEAT_RETURNS)}")
-        if self.uncorrected_returns and self.repeat_returns == "bounds":
-            raise ValueError("uncorrected_returns=true needs repeat_returns other than bounds "
-                             "(the returns that stop at repeats would run on through them too)")
+        if self.uncorrected_returns not in UNCORRECTED_RETURNS:
+            raise ValueError(f"uncorrected_returns={self.uncorrected_returns!r} is not one of "
+                             f"{tuple(UNCORRECTED_RETURNS)}")
+        if self.uncorrected_returns != "none" and self.repeat_returns == "bounds":
+            raise ValueError("uncorrected_returns other than none needs repeat_returns other "
+                             "than bounds (the returns that stop at repeats would not stop)")
         check_ranges(self, self.RANGES)
         if 0 < self.exploration_repeat_mu <= 1:
             raise ValueError(f"exploration_repeat_mu={self.exploration_repeat_mu!r} must be 0 "

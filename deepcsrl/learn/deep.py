@@ -49,7 +49,7 @@ from torch import nn
 from deepcsrl.envs.batched import BatchedProductEnv
 from deepcsrl.games.game import CONTROLLER, ENVIRONMENT
 from deepcsrl.learn.actor import InlineActor, ProcessActor, use_process_actor
-from deepcsrl.learn.config import REPEAT_RETURNS, DeepConfig
+from deepcsrl.learn.config import REPEAT_RETURNS, UNCORRECTED_RETURNS, DeepConfig
 from deepcsrl.learn.networks import QNetwork
 from deepcsrl.learn.relabel import Relabeler
 from deepcsrl.learn.replay import Batch, ReplayBuffer, StateActionReplay, concatenate
@@ -300,8 +300,10 @@ def rollout_transitions(played: Rollout, owner: torch.Tensor,
     :func:`tightened_targets`)."""
     state = played.state
     repeating = config.exploration_repeat_mu > 0
-    # which moves a transition runs on through: greedy ones (Watkins), or every one
-    runs_on = torch.ones_like(played.greedy) if config.uncorrected_returns else played.greedy
+    # a transition runs on through greedy moves (Watkins) and the uncorrected players' others
+    uncorrected = UNCORRECTED_RETURNS[config.uncorrected_returns]
+    runs_on = played.greedy | torch.isin(
+        owner[state], torch.tensor(uncorrected, dtype=owner.dtype, device=state.device))
 
     def transitions(players) -> dict[str, torch.Tensor]:
         """The returns running on through ``players``' own repeats."""
