@@ -6,8 +6,14 @@ import pytest
 import torch
 from test_deep_minimax_q import certified_after_learning_the_tiny_game
 from test_repeat_bounds import one_play
+from test_tabular_minimax_q import gamble
 
-from deepcsrl.learn.deep import DeepConfig, rollout_transitions
+import deepcsrl.learn.deep
+from deepcsrl.envs import BatchedProductEnv
+from deepcsrl.learn.deep import DeepConfig, DeepLearner, rollout_transitions, train_deep
+from deepcsrl.learn.networks import one_hot_game_features, product_features
+from deepcsrl.logic import translate
+from deepcsrl.product import Discounts, build_product
 
 
 def rows(**options) -> dict[str, torch.Tensor]:
@@ -53,3 +59,29 @@ def test_bad_uncorrected_returns_are_refused():
 @pytest.mark.slow  # ~10 s; CI runs it (.ci/run)
 def test_the_deep_learner_learns_a_tiny_game_to_its_optimum_with_uncorrected_returns():
     assert certified_after_learning_the_tiny_game(uncorrected_returns="both") == pytest.approx(0.6)
+
+
+def test_rollouts_after_uncorrected_until_are_stored_with_watkins_returns(monkeypatch):
+    stored = []  # (env steps when stored, whether uncorrected)
+
+    def recording(played, owner, config, uncorrected=True):
+        stored.append((learner.env_steps, uncorrected))
+        return rollout_transitions(played, owner, config, uncorrected)
+
+    monkeypatch.setattr(deepcsrl.learn.deep, "rollout_transitions", recording)
+    product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
+    env = BatchedProductEnv(product, 16, max_steps=20, seed=0)
+    config = DeepConfig(total_steps=16 * 4 * 10, num_envs=16, n_step=4, hidden=8,
+                        buffer_size=1000, batch_size=32, learning_starts=0, gradient_steps=1,
+                        uncorrected_returns="both", uncorrected_until=0.35)
+    learner = DeepLearner(env, config, product_features(env, one_hot_game_features(4)), seed=0)
+    env.reset()
+    train_deep(env, config, learner)
+    # 10 iterations of 64 env steps; uncorrected while fewer than 0.35 · 640 = 224 were played
+    assert stored == [(64 * i, 64 * i < 224) for i in range(10)]
+    # and the rows stored without it are Watkins' (one_play explores at steps 0, 2, 3 and 5)
+    played, owner = one_play()
+    watkins = rollout_transitions(played, owner, DeepConfig(
+        exploration_repeat_mu=2.0, consistent=False, relabel=False, uncorrected_returns="both"),
+        uncorrected=False)
+    assert watkins["next_state"].tolist() == rows()["next_state"].tolist()

@@ -173,6 +173,11 @@ class DeepConfig(PlayOptions):
     to the next exploratory move, but it is the value of play in which that player explores: a
     lower estimate of Q* through the controller's explorations, an upper one through the
     environment's. With any but ``none``, ``repeat_returns=bounds`` is refused."""
+    uncorrected_until: float = 1.0
+    """Fraction of ``total_steps`` up to which rollouts are stored with ``uncorrected_returns``;
+    after it they are stored with Watkins' returns again, so the values that the uncorrected
+    returns carried far early are then pulled to the greedy play's (the replay still holds
+    older rows for ``buffer_size`` transitions). 1: the whole run."""
     act_ahead: bool = False
     """Start each rollout before the iteration's gradient steps and store it after them (the
     gradient steps learn from the rollouts before it; the rollout acts with the weights the
@@ -230,7 +235,8 @@ class DeepConfig(PlayOptions):
         "max_grad_norm": (0, None, "()"), "epsilon_start": (0, 1, "[]"),
         "epsilon_end": (0, 1, "[]"), "exploration_fraction": (0, 1, "(]"),
         "reward_scale": (0, None, "()"), "average_horizon": (0, None, "[]"),
-        "average_from": (0, 1, "[)"), "exploration_repeat_mu": (0, None, "[]"),
+        "average_from": (0, 1, "[)"), "uncorrected_until": (0, 1, "(]"),
+        "exploration_repeat_mu": (0, None, "[]"),
         **PlayOptions.PLAY_RANGES,
     }
     """Allowed values, checked by :func:`deepcsrl.options.build_config` and here."""

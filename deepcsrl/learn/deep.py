@@ -290,18 +290,19 @@ def minimax_targets(batch: Batch, online: nn.Module, target: nn.Module, double_q
     return y
 
 
-def rollout_transitions(played: Rollout, owner: torch.Tensor,
-                        config: DeepConfig) -> dict[str, torch.Tensor]:
+def rollout_transitions(played: Rollout, owner: torch.Tensor, config: DeepConfig,
+                        uncorrected: bool = True) -> dict[str, torch.Tensor]:
     """A rollout's n-step transitions as replay rows, one per step: ``state``, ``action``,
     ``reward`` (the return, unscaled), ``discount`` (the product of discounts), ``next_state``
     (bootstrapped from) and ``loop``, each ``[T · N]``; ``played`` has fields ``[T, N]``,
     ``owner [P]`` is every product state's. With ``repeat_returns=bounds`` the same four with a
     ``bound_`` prefix hold the transition through both players' repeats (see
-    :func:`tightened_targets`)."""
+    :func:`tightened_targets`). ``uncorrected`` False: Watkins' returns whatever
+    ``config.uncorrected_returns`` says (its phase of the run is over)."""
     state = played.state
     repeating = config.exploration_repeat_mu > 0
     # a transition runs on through greedy moves (Watkins) and the uncorrected players' others
-    uncorrected = UNCORRECTED_RETURNS[config.uncorrected_returns]
+    uncorrected = UNCORRECTED_RETURNS[config.uncorrected_returns] if uncorrected else ()
     runs_on = played.greedy | torch.isin(
         owner[state], torch.tensor(uncorrected, dtype=owner.dtype, device=state.device))
 
@@ -404,7 +405,9 @@ def train_deep(
         """Store a rollout's n-step transitions (and relabeled siblings) in the replay."""
         state, action, successor = played.state, played.action, played.next_state  # [T, N]
         with phase("n_step"):
-            new = rollout_transitions(played, env.owner, config)
+            new = rollout_transitions(
+                played, env.owner, config,
+                learner.env_steps < config.uncorrected_until * config.total_steps)
         if relabeler is not None:  # one-step siblings of every game step (column 0 is original)
             with phase("relabel"):
                 relabeled = relabeler.expand(state.view(-1), action.view(-1), successor.view(-1))
