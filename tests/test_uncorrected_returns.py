@@ -64,9 +64,9 @@ def test_the_deep_learner_learns_a_tiny_game_to_its_optimum_with_uncorrected_ret
 def test_rollouts_after_uncorrected_until_are_stored_with_watkins_returns(monkeypatch):
     stored = []  # (env steps when stored, whether uncorrected)
 
-    def recording(played, owner, config, uncorrected=True):
-        stored.append((learner.env_steps, uncorrected))
-        return rollout_transitions(played, owner, config, uncorrected)
+    def recording(played, owner, config, uncorrected_phase=True):
+        stored.append((learner.env_steps, uncorrected_phase))
+        return rollout_transitions(played, owner, config, uncorrected_phase)
 
     monkeypatch.setattr(deepcsrl.learn.deep, "rollout_transitions", recording)
     product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
@@ -83,5 +83,5 @@ def test_rollouts_after_uncorrected_until_are_stored_with_watkins_returns(monkey
     played, owner = one_play()
     watkins = rollout_transitions(played, owner, DeepConfig(
         exploration_repeat_mu=2.0, consistent=False, relabel=False, uncorrected_returns="both"),
-        uncorrected=False)
+        uncorrected_phase=False)
     assert watkins["next_state"].tolist() == rows()["next_state"].tolist()

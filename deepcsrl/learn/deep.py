@@ -291,20 +291,20 @@ def minimax_targets(batch: Batch, online: nn.Module, target: nn.Module, double_q
 
 
 def rollout_transitions(played: Rollout, owner: torch.Tensor, config: DeepConfig,
-                        uncorrected: bool = True) -> dict[str, torch.Tensor]:
+                        uncorrected_phase: bool = True) -> dict[str, torch.Tensor]:
     """A rollout's n-step transitions as replay rows, one per step: ``state``, ``action``,
     ``reward`` (the return, unscaled), ``discount`` (the product of discounts), ``next_state``
     (bootstrapped from) and ``loop``, each ``[T · N]``; ``played`` has fields ``[T, N]``,
     ``owner [P]`` is every product state's. With ``repeat_returns=bounds`` the same four with a
     ``bound_`` prefix hold the transition through both players' repeats (see
-    :func:`tightened_targets`). ``uncorrected`` False: Watkins' returns whatever
+    :func:`tightened_targets`). ``uncorrected_phase`` False: Watkins' returns whatever
     ``config.uncorrected_returns`` says (its phase of the run is over)."""
     state = played.state
     repeating = config.exploration_repeat_mu > 0
     # a transition runs on through greedy moves (Watkins) and the uncorrected players' others
-    uncorrected = UNCORRECTED_RETURNS[config.uncorrected_returns] if uncorrected else ()
-    runs_on = played.greedy | torch.isin(
-        owner[state], torch.tensor(uncorrected, dtype=owner.dtype, device=state.device))
+    runs_on = played.greedy
+    for player in UNCORRECTED_RETURNS[config.uncorrected_returns] if uncorrected_phase else ():
+        runs_on = runs_on | (owner[state] == player)
 
     def transitions(players) -> dict[str, torch.Tensor]:
         """The returns running on through ``players``' own repeats."""
