@@ -85,16 +85,20 @@ def test_per_game_agent_settings_apply_to_their_agent_and_game_only():
     assert compose(["+exp=adversary", "agent.n_step=32"]).agent.n_step == 32
     assert compose(["+exp=adversary10", "agent=tabular"]).agent.restart_dead is True
     # N = 10: adversary's deep recipe, with the grid encoding and the adversary's offsets, a
-    # shorter schedule whose exploration falls over 8e7 steps, and adversary's faster discounts
+    # shorter schedule whose exploration falls over 8e7 steps, a longer weight average, and
+    # adversary's faster discounts
     adversary10 = compose(["+exp=adversary10"])
     assert adversary10.agent.encoding == "grid_relative"
     assert adversary10.agent.total_steps == 100_000_000
+    assert adversary10.agent.average_horizon == 30_000_000
     assert {**adversary10.agent, "encoding": "one_hot", "total_steps": adversary.total_steps,
-            "exploration_fraction": adversary.exploration_fraction} == {**adversary}
+            "exploration_fraction": adversary.exploration_fraction,
+            "average_horizon": adversary.average_horizon} == {**adversary}
     assert adversary10.discounts == compose(["+exp=adversary"]).discounts
-    # N = 20: the N = 10 recipe as it is, discounts included
+    # N = 20: the N = 10 recipe but for the weight average, measured with adversary's 2e7
     adversary20 = compose(["+exp=adversary20"])
-    assert adversary20.agent == adversary10.agent
+    assert adversary20.agent.average_horizon == 20_000_000
+    assert {**adversary20.agent, "average_horizon": 30_000_000} == {**adversary10.agent}
     assert adversary20.discounts == adversary10.discounts
     # ... for deep only: tabular keeps the paper's discounts there, and the command line wins
     assert compose(["+exp=adversary10", "agent=tabular"]).discounts.gamma_b == 0.9999

@@ -21,7 +21,11 @@
 # Session 26: seed 2 ended at 0.36 / 0.1607 (1.0x / 0.841x); on seed 1, 12 gradient steps,
 # batches of 4096, eps_end 0.1 and gamma_b 0.995 all ended lower (docs/findings.md). Seed 1
 # misses the start by one state: robot (0, 8) with the adversary right below, where the wait
-# (N) is 10% better than E and the network ranks them 1e-4 apart.
+# (N) is 10% better than E and the network ranks them 1e-4 apart. Session 33: the weight average
+# over 3e7 env steps instead of the recipe's 2e7 ended seed 0 at 0.36 / 0.1741 (1.0x / 0.911x)
+# and seed 1 at 0.36 / 0.1742 (1.0x / 0.912x), 1,616 / 1,598 s two at a time: the bar met on both
+# (2e7 missed seed 1's start, 4e7 lagged both grids, session 31): the default now. It is the one
+# of this session's settings that met both seeds, chosen between the two measured before it.
 defaults:
   - deep_adversary
   - _self_
@@ -30,6 +34,7 @@ agent:
   encoding: grid_relative  # agent.encoding=grid (session 14-24's) or one_hot to compare
   total_steps: 100_000_000
   exploration_fraction: 0.8  # eps falls over 8e7 steps, as on the 1.6e8-step schedule before
+  average_horizon: 30_000_000  # the strategy read from a 3e7-step weight average (session 33)
 
 # Deep learns with adversary's faster discounts (exp/adversary.yaml), as the recipe does at N = 5:
 # their discounted-optimal strategy is optimal at the start, and its grid mean is 0.9966x the

@@ -13,3 +13,8 @@
 defaults:
   - deep_adversary10
   - _self_
+
+# N = 10's 3e7-step weight average (session 33) was not measured here: keep the 2e7 that the
+# figures above were measured with.
+agent:
+  average_horizon: 20_000_000
