@@ -78,9 +78,18 @@ from deepcsrl.learn.rollout import (
     greedy_actions,
     greedy_strategy,
     learning_discounts,
+    tie_ranks,
 )
 from deepcsrl.product import build_product
 from deepcsrl.run.config import agent_config, network_features, new_learner
+
+
+def _greedy(product, q: torch.Tensor) -> np.ndarray:
+    """The greedy strategy of ``q [P, A*]`` on ``product``, ties broken as the learners do."""
+    states = torch.arange(product.num_states)
+    return greedy_actions(q, torch.as_tensor(product.action_mask.copy()),
+                          torch.as_tensor(product.owner.copy()),
+                          tie_ranks(states, product.num_actions)).numpy()
 
 
 def _certified(setup, product, strategy) -> str:
@@ -127,8 +136,7 @@ def sweeps(setup, product, counts: list[int]) -> None:
         values = value_iteration(product, count - done, values)
         done = count
         q = torch.as_tensor(np.nan_to_num(exact_q_values(product, values), nan=0.0))
-        greedy = greedy_actions(q, torch.as_tensor(product.action_mask.copy()),
-                                torch.as_tensor(product.owner.copy())).numpy()
+        greedy = _greedy(product, q)
         print(f"{count:>6} sweeps: V at the start {values[product.start]:.4f}; greedy "
               f"{_certified(setup, product, greedy)}")
 
@@ -143,8 +151,7 @@ def curriculum(setup, product, counts: list[int], shortening: float, span: int) 
         values = value_iteration(stage_product, 1, values)
         if sweep in counts:
             q = torch.as_tensor(np.nan_to_num(exact_q_values(stage_product, values), nan=0.0))
-            greedy = greedy_actions(q, torch.as_tensor(product.action_mask.copy()),
-                                    torch.as_tensor(product.owner.copy())).numpy()
+            greedy = _greedy(product, q)
             factor = (1 - discounts.gamma_c) / (1 - product.discounts.gamma_c)
             print(f"{sweep:>6} sweeps (horizons shortened {factor:.3g}-fold): V at the start "
                   f"{values[product.start]:.4f}; greedy {_certified(setup, product, greedy)}")
@@ -233,7 +240,7 @@ def expected(setup, product, steps: int, sampled: bool = False,
             group["lr"] = 1e-3 * (1 - i / steps)
         with torch.no_grad():
             if i % 32 == 0:  # one learner iteration: the targets of the current networks
-                best = greedy_actions(network(states), env.action_mask, env.owner)
+                best = greedy_actions(network(states), env.action_mask, env.owner, env.tie_rank)
                 value = target(states).gather(1, best[:, None])[:, 0].clamp(0, scale)
                 if sampled:  # one sampled successor per (state, action), fresh per refresh
                     flat = probabilities.view(P * A, -1).clamp(min=0)
@@ -263,15 +270,13 @@ def expected(setup, product, steps: int, sampled: bool = False,
 
 def noise(setup, product) -> None:
     q_star = np.nan_to_num(solve_discounted(product).q_values, nan=0.0)
-    mask = torch.as_tensor(product.action_mask.copy())
-    owner = torch.as_tensor(product.owner.copy())
     for relative in (False, True):
         for sigma in (1e-4, 3e-4, 1e-3, 3e-3, 1e-2):
             results = []
             for seed in range(3):
                 scale = sigma * (np.abs(q_star) if relative else 1.0)
                 noisy = q_star + np.random.default_rng(seed).normal(size=q_star.shape) * scale
-                greedy = greedy_actions(torch.as_tensor(noisy), mask, owner).numpy()
+                greedy = _greedy(product, torch.as_tensor(noisy))
                 results.append(_certified(setup, product, greedy).replace("certified ", ""))
             print(f"{'relative' if relative else 'absolute'} noise {sigma:g}: "
                   + "; ".join(results))

@@ -12,6 +12,7 @@ from deepcsrl.exact import q_values, solve_discounted
 from deepcsrl.games import CONTROLLER, ENVIRONMENT, load_map, robust_game
 from deepcsrl.learn.deep import answered_siblings
 from deepcsrl.learn.relabel import Relabeler
+from deepcsrl.learn.rollout import greedy_actions
 from deepcsrl.product import Discounts
 
 
@@ -79,8 +80,9 @@ def test_stall_siblings_close_loops_and_other_pairs_run_on_two_steps(robust):
     b, z, answered = (x[:, 1:][keep] for x in (answers.action, answers.next_state, answers.valid))
     rows = answered_siblings(sibling, b, z, answered, lambda x: exact[x], env)
 
-    greedy = torch.where(torch.as_tensor(robust.action_mask.copy()), exact, torch.inf).argmin(1)
-    paired = answered & (greedy[y] == b)  # the environment answered with its optimal action
+    # the environment answered with its optimal action (exact ties broken by the state's ranks)
+    greedy = greedy_actions(exact, env.action_mask, env.owner, env.tie_rank)
+    paired = answered & (greedy[y] == b)
     assert paired.any() and (~paired).any()
     r2, d2 = env.reward_discount(y[paired], b[paired])
     torch.testing.assert_close(rows["reward"][paired], r[paired] + d[paired] * r2)
@@ -125,9 +127,12 @@ def test_the_stall_in_every_dra_state_is_a_loop_where_the_automaton_returns(robu
                "discount": torch.ones(len(s), dtype=torch.float64),
                "next_state": relabeled.next_state[0, 1:][keep],
                "loop": torch.zeros_like(s, dtype=torch.bool)}
+    A = robust.action_mask.shape[1]
+    # Q rising with the action index: the environment's strict argmin is action 0, hold
+    hold_is_greedy = lambda x: torch.arange(A, dtype=torch.float64).expand(len(x), A)  # noqa: E731
     rows = answered_siblings(sibling, answers.action[0, 1:][keep],
                              answers.next_state[0, 1:][keep], answers.valid[0, 1:][keep],
-                             lambda x: torch.zeros(len(x), robust.action_mask.shape[1]), env)
+                             hold_is_greedy, env)
     q = robust.dra_state[s.numpy()]
     label = robust.next_dra_state
     back = label[robust.game_state[e], label[cell, q]] == q

@@ -25,6 +25,7 @@ from deepcsrl.learn.networks import (
     relative_grid_features,
 )
 from deepcsrl.learn.replay import Batch
+from deepcsrl.learn.rollout import tie_ranks
 from deepcsrl.logic import translate
 from deepcsrl.product import Discounts, build_product
 
@@ -131,7 +132,8 @@ def test_a_loop_bootstraps_from_the_action_it_took():
                   reward=torch.tensor([1.0, 1.0]), discount=torch.tensor([0.5, 0.5]),
                   next_state=torch.tensor([0, 0]), next_owner=torch.tensor([0, 0]),
                   next_mask=torch.ones(2, 2, dtype=torch.bool), loop=torch.tensor([True, False]))
-    y = minimax_targets(batch, Fixed(table), Fixed(table), double_q=True)
+    y = minimax_targets(batch, Fixed(table), Fixed(table), double_q=True,
+                        tie_rank=tie_ranks(torch.arange(2), 2))
     assert y.tolist() == [1 + 0.5 * 5.0, 1 + 0.5 * 9.0]  # Q(s, a) vs V(s)
 
 
@@ -157,10 +159,11 @@ def test_targets_max_at_controller_min_at_environment_with_double_q():
                   next_mask=torch.tensor([[True, True, True], [True, True, True],
                                           [True, False, True]]))
     # online picks argmax 1 / argmin 0 / argmax among {0, 2} = 2; the target network values them
-    assert minimax_targets(batch, online, target, double_q=True).tolist() == [
+    ranks = tie_ranks(torch.arange(3), 3)
+    assert minimax_targets(batch, online, target, double_q=True, tie_rank=ranks).tolist() == [
         1 + 0.5 * 20, 1 + 0.5 * 10, 1 + 0.25 * 30]
     # without double Q the target network picks too
-    assert minimax_targets(batch, online, target, double_q=False).tolist() == [
+    assert minimax_targets(batch, online, target, double_q=False, tie_rank=ranks).tolist() == [
         1 + 0.5 * 30, 1 + 0.5 * 10, 1 + 0.25 * 30]
 
 
@@ -287,7 +290,8 @@ def test_advantage_learning_target_subtracts_the_gap_to_the_best_action():
                   next_mask=torch.ones(2, 3, dtype=torch.bool))
     owner = torch.tensor([CONTROLLER, ENVIRONMENT])
     mask = torch.ones(2, 3, dtype=torch.bool)
-    y = minimax_targets(batch, table, table, True, action_gap=0.5, mask=mask, owner=owner)
+    y = minimax_targets(batch, table, table, True, tie_ranks(torch.arange(2), 3), action_gap=0.5,
+                        mask=mask, owner=owner)
     # controller: V = 3, Q = 2 → -0.5 · 1; environment: V = 1, Q = 2 → -0.5 · (-1)
     assert y.tolist() == [-0.5, 0.5]
 

@@ -8,7 +8,7 @@ from deepcsrl.envs import BatchedProductEnv
 from deepcsrl.exact import certified_probability, solve_discounted
 from deepcsrl.games import CONTROLLER, ENVIRONMENT, game_from_transitions
 from deepcsrl.learn import TabularConfig, TabularLearner, train_tabular
-from deepcsrl.learn.rollout import greedy_actions, linear_schedule, state_values
+from deepcsrl.learn.rollout import greedy_actions, linear_schedule, state_values, tie_ranks
 from deepcsrl.logic import translate
 from deepcsrl.product import Discounts, build_product
 
@@ -17,7 +17,7 @@ def test_max_at_controller_min_at_environment_among_available_actions():
     q = torch.tensor([[0.1, 0.9, 0.5], [0.1, 0.9, 0.5], [0.1, 0.9, 0.5]], dtype=torch.float64)
     mask = torch.tensor([[True, True, True], [True, True, True], [True, False, True]])
     owner = torch.tensor([CONTROLLER, ENVIRONMENT, CONTROLLER])
-    assert greedy_actions(q, mask, owner).tolist() == [1, 0, 2]
+    assert greedy_actions(q, mask, owner, tie_ranks(torch.arange(3), 3)).tolist() == [1, 0, 2]
     assert state_values(q, mask, owner).tolist() == [0.9, 0.1, 0.5]
 
 
@@ -51,7 +51,8 @@ def test_learns_the_exact_discounted_values_of_a_tiny_game():
 
 
 def test_collisions_average_instead_of_adding():
-    # every play starts in s0 and takes action 0 ('safe'): 500 plays hit one entry at once
+    # every play starts in s0 and takes the action that wins the tie of the initial values
+    # there (its tie rank): 500 plays hit one entry at once
     product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
     env = BatchedProductEnv(product, 500, random_start=False, seed=1)
     config = TabularConfig(total_steps=500, num_envs=500, alpha_start=1.0, alpha_end=1.0,
@@ -59,7 +60,12 @@ def test_collisions_average_instead_of_adding():
     learner = train_tabular(env, config)
     # with every V(next) = 1 the target is 0 + γ · 1; one averaged update with α = 1 lands on it
     # (adding the 500 TD errors would give 1 + 500 · (0.95 - 1) = -24)
-    assert learner.q[product.start, 0].item() == pytest.approx(0.95)
+    start = product.start
+    taken = int(torch.where(env.action_mask[start], env.tie_rank[start], -1).argmax())
+    assert learner.q[start, taken].item() == pytest.approx(0.95)
+    others = env.action_mask[start].clone()
+    others[taken] = False
+    assert torch.all(learner.q[start][others] == 1.0)  # nobody played them
     assert learner.env_steps == 500
 
 

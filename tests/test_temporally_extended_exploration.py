@@ -86,7 +86,8 @@ def test_a_repeated_action_is_the_run_s_first_and_the_other_player_acts_greedily
     q = q_of(env)
     played = epsilon_greedy_rollout(env, q, 0.3, 32, torch.float32, repeat_mu=1.5)
     owner = env.owner[played.state]  # [T, N]
-    greedy = greedy_actions(q(played.state), env.action_mask[played.state], owner)
+    greedy = greedy_actions(q(played.state), env.action_mask[played.state], owner,
+                            env.tie_rank[played.state])
     assert played.repeated.float().mean() > 0.05  # runs happen (μ = 1.5: long ones)
     T, N = played.state.shape
     for n in range(N):

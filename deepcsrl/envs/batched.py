@@ -25,6 +25,25 @@ import torch
 from deepcsrl.product import Discounts, ProductGame
 
 
+def tie_ranks(states: torch.Tensor, num_actions: int) -> torch.Tensor:
+    """Each state's fixed order of preference among exactly tied actions: ``int64 [N, A]``, row
+    ``n`` a permutation of ``0 … A-1`` (higher wins a tie) drawn by a hash of ``(state, action)``.
+
+    A pure function of the state index, the same on every device, in every run and for every
+    caller (learners, certification, ``study_deep.py``), so a tied state's greedy action is one
+    memoryless choice — not action 0 everywhere (before session 34: N, the stall against the top
+    wall, wherever a Q-table's initial values or a dead state's zeros tie), nor a fresh coin flip
+    per call. ``states`` must be below ``2**31 // num_actions``.
+    """
+    x = states[:, None] * num_actions + torch.arange(num_actions, device=states.device)
+    # the integer hash of Thomas Mueller (a bijection of 32-bit words): every product stays
+    # below 2**63, so int64 arithmetic is exact on CPU and GPU alike
+    for _ in range(2):
+        x = (((x >> 16) ^ x) * 0x45D9F3B) & 0xFFFFFFFF
+    x = (x >> 16) ^ x
+    return x.argsort(dim=-1).argsort(dim=-1)  # distinct keys: ranks 0 … A-1
+
+
 @dataclass
 class Step:
     """What one :meth:`BatchedProductEnv.step` returns; every field has shape ``[N]``.
@@ -100,6 +119,9 @@ class BatchedProductEnv:
         # what the learner may read about a state
         self.owner = tensor(product.owner, torch.int64)  # [P], 0 controller, 1 environment
         self.action_mask = tensor(product.action_mask, torch.bool)  # [P, A*]
+        # each state's fixed preference among exactly tied actions (greedy_actions)
+        self.tie_rank = tie_ranks(torch.arange(self.num_states, device=self.device),
+                                  self.num_actions).to(torch.int16)  # [P, A*]
         self.game_state = tensor(product.game_state, torch.int64)
         self.dra_state = tensor(product.dra_state, torch.int64)
         self.copy = tensor(product.copy, torch.int64)

@@ -265,18 +265,20 @@ def n_step_transitions(rewards, discounts, states, next_states, greedy_taken, cu
 
 @torch.no_grad()
 def minimax_targets(batch: Batch, online: nn.Module, target: nn.Module, double_q: bool,
-                    action_gap: float = 0.0, mask: torch.Tensor | None = None,
-                    owner: torch.Tensor | None = None,
+                    tie_rank: torch.Tensor, action_gap: float = 0.0,
+                    mask: torch.Tensor | None = None, owner: torch.Tensor | None = None,
                     value_bound: float | None = None) -> torch.Tensor:
     """``R + Γ · Q_target(s', a*)`` with a* the argmax (controller) or argmin (environment) of
-    the online network (double Q) or of the target network, among available actions. ``[B]``.
+    the online network (double Q) or of the target network, among available actions (exact
+    ties broken by ``tie_rank [P, A*]``, :func:`greedy_actions`). ``[B]``.
 
     With ``action_gap`` β > 0 (advantage learning) ``β · (V_target(s) − Q_target(s, a))`` is
     subtracted; ``mask [P, A*]`` and ``owner [P]`` of all states are needed for ``V(s)``. With
     ``value_bound`` the bootstrapped value is clipped into ``[0, value_bound]``.
     """
     chooser = online if double_q else target
-    best = greedy_actions(chooser(batch.next_state), batch.next_mask, batch.next_owner)  # [B]
+    best = greedy_actions(chooser(batch.next_state), batch.next_mask, batch.next_owner,
+                          tie_rank.index_select(0, batch.next_state))  # [B]
     # a transition that closed a loop bootstraps from the action it took (consistent operator)
     best = torch.where(batch.loop, batch.action, best)
     next_value = target(batch.next_state).gather(1, best[:, None])[:, 0]
@@ -348,7 +350,7 @@ def answered_siblings(sibling: dict[str, torch.Tensor], answer: torch.Tensor,
     """
     state, y = sibling["state"], sibling["next_state"]
     # every row's greedy answer, answered or not: no host sync to pick the answered ones
-    greedy = greedy_actions(q_values(y), env.action_mask[y], env.owner[y])
+    greedy = greedy_actions(q_values(y), env.action_mask[y], env.owner[y], env.tie_rank[y])
     pair = answered & (greedy == answer)
     r2, d2 = env.reward_discount(y, answer.clamp(max=env.num_game_actions - 1))
     two_step_loops = loop_steps == 0 or loop_steps >= 2
@@ -476,7 +478,8 @@ def train_deep(
                     with phase("targets"):
                         target_options = dict(
                             online=network, target=target, double_q=config.double_q,
-                            action_gap=action_gap, mask=env.action_mask, owner=env.owner,
+                            tie_rank=env.tie_rank, action_gap=action_gap,
+                            mask=env.action_mask, owner=env.owner,
                             value_bound=learner.value_bound if config.clamp_targets else None)
                         y = minimax_targets(batch, **target_options)
                         if bounds:  # the returns through repeats bound the targets

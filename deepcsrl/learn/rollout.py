@@ -9,20 +9,24 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from deepcsrl.envs.batched import BatchedProductEnv
+from deepcsrl.envs.batched import BatchedProductEnv, tie_ranks  # noqa: F401 (re-exported)
 from deepcsrl.games.game import CONTROLLER
 from deepcsrl.learn.config import DiscountCurriculum
 from deepcsrl.product import Discounts
 
 
-def greedy_actions(q: torch.Tensor, mask: torch.Tensor, owner: torch.Tensor) -> torch.Tensor:
-    """Argmax over available actions where ``owner`` is the controller, argmin elsewhere.
+def greedy_actions(q: torch.Tensor, mask: torch.Tensor, owner: torch.Tensor,
+                   tie_rank: torch.Tensor) -> torch.Tensor:
+    """Argmax over available actions where ``owner`` is the controller, argmin elsewhere; among
+    exactly tied best actions the one whose ``tie_rank`` (:func:`tie_ranks` of the states) is
+    highest (``env.tie_rank`` has them for every state).
 
-    Shapes: ``q, mask [..., A]``, ``owner [...]`` → ``[...]``. Ties go to the lowest action index.
+    Shapes: ``q, mask, tie_rank [..., A]``, ``owner [...]`` → ``[...]``.
     """
-    best_max = torch.where(mask, q, -torch.inf).argmax(dim=-1)
-    best_min = torch.where(mask, q, torch.inf).argmin(dim=-1)
-    return torch.where(owner == CONTROLLER, best_max, best_min)
+    best_max = torch.where(mask, q, -torch.inf).amax(dim=-1, keepdim=True)
+    best_min = torch.where(mask, q, torch.inf).amin(dim=-1, keepdim=True)
+    best = torch.where((owner == CONTROLLER)[..., None], best_max, best_min)
+    return torch.where(mask & (q == best), tie_rank, -1).argmax(dim=-1)
 
 
 def state_values(q: torch.Tensor, mask: torch.Tensor, owner: torch.Tensor) -> torch.Tensor:
@@ -36,7 +40,8 @@ def greedy_strategy(q_values: Callable[[torch.Tensor], torch.Tensor],
                     env: BatchedProductEnv) -> np.ndarray:
     """The greedy strategy of both players on every product state: ``int64 [P]``."""
     states = torch.arange(env.num_states, device=env.device)
-    return greedy_actions(q_values(states), env.action_mask, env.owner).cpu().numpy()
+    return greedy_actions(q_values(states), env.action_mask, env.owner,
+                          env.tie_rank).cpu().numpy()
 
 
 def tolerance_strategy(q_values: Callable[[torch.Tensor], torch.Tensor], env: BatchedProductEnv,
@@ -51,7 +56,7 @@ def tolerance_strategy(q_values: Callable[[torch.Tensor], torch.Tensor], env: Ba
     states = torch.arange(env.num_states, device=env.device)
     q = q_values(states).double()
     mask, owner = env.action_mask, env.owner
-    greedy = greedy_actions(q, mask, owner)  # [P]
+    greedy = greedy_actions(q, mask, owner, env.tie_rank)  # [P]
     best = torch.where(mask, q, -torch.inf).amax(dim=-1, keepdim=True)  # [P, 1]
     near = mask & (q >= best - tolerance * best.abs())
     near[:, env.num_game_actions:] = False
@@ -80,7 +85,7 @@ def tabulated(q_values: Callable[[torch.Tensor], torch.Tensor], env: BatchedProd
     small steps with a fixed network (the same values: a row's Q does not depend on the batch
     it is computed in)."""
     q = q_values(torch.arange(env.num_states, device=env.device))
-    return QTable(q, greedy_actions(q, env.action_mask, env.owner))
+    return QTable(q, greedy_actions(q, env.action_mask, env.owner, env.tie_rank))
 
 
 def linear_schedule(start: float, end: float, fraction: float) -> float:
@@ -208,7 +213,8 @@ def epsilon_greedy_rollout(env: BatchedProductEnv, q_values: Callable[[torch.Ten
         mask = env.action_mask.index_select(0, state)  # [N, A*]
         owner = env.owner.index_select(0, state)
         greedy = (q_values.greedy.index_select(0, state) if isinstance(q_values, QTable)
-                  else greedy_actions(q_values(state), mask, owner))
+                  else greedy_actions(q_values(state), mask, owner,
+                                      env.tie_rank.index_select(0, state)))
         random = uniform_available(mask, env.generator, dtype)
         explore = torch.rand(N, generator=env.generator, device=device, dtype=dtype) < epsilon
         if repeating:
