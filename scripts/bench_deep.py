@@ -43,7 +43,8 @@ def bench(case: str, steps: int, device: str, options: dict | None = None) -> fl
     setup = build_setup(cfg)
     product = build_product(setup.game, setup.automaton, setup.discounts)
     env = BatchedProductEnv(product, config.num_envs, config.episode_length, random_start=True,
-                            device=device, seed=0, restart_dead=config.restart_dead)
+                            device=device, seed=0, restart_dead=config.restart_dead,
+                            tie_break=config.tie_break)
     env.reset()
     learner = new_learner(cfg, config, env, setup)  # the case's encoding, as train.py builds it
     timer = PhaseTimer(device)

@@ -60,6 +60,7 @@ from omegaconf import OmegaConf
 
 from deepcsrl.configs import compose
 from deepcsrl.envs import BatchedProductEnv
+from deepcsrl.envs.batched import tie_rank_table
 from deepcsrl.exact import certified_probability, solve_discounted
 from deepcsrl.exact import q_values as exact_q_values
 from deepcsrl.exact.diagnose import minimal_corrections
@@ -78,18 +79,18 @@ from deepcsrl.learn.rollout import (
     greedy_actions,
     greedy_strategy,
     learning_discounts,
-    tie_ranks,
 )
 from deepcsrl.product import build_product
 from deepcsrl.run.config import agent_config, network_features, new_learner
 
 
-def _greedy(product, q: torch.Tensor) -> np.ndarray:
-    """The greedy strategy of ``q [P, A*]`` on ``product``, ties broken as the learners do."""
-    states = torch.arange(product.num_states)
+def _greedy(product, q: torch.Tensor, tie_break: str) -> np.ndarray:
+    """The greedy strategy of ``q [P, A*]`` on ``product``, exact ties broken as a learner with
+    ``agent.tie_break=tie_break`` breaks them."""
     return greedy_actions(q, torch.as_tensor(product.action_mask.copy()),
                           torch.as_tensor(product.owner.copy()),
-                          tie_ranks(states, product.num_actions)).numpy()
+                          tie_rank_table(product.num_states, product.num_actions,
+                                         tie_break)).numpy()
 
 
 def _certified(setup, product, strategy) -> str:
@@ -130,18 +131,19 @@ def fit(cfg, setup, product, steps: int) -> None:
           f"{_certified(setup, product, solution.strategy)}")
 
 
-def sweeps(setup, product, counts: list[int]) -> None:
+def sweeps(setup, product, counts: list[int], tie_break: str) -> None:
     values, done = np.zeros(product.num_states), 0
     for count in counts:
         values = value_iteration(product, count - done, values)
         done = count
         q = torch.as_tensor(np.nan_to_num(exact_q_values(product, values), nan=0.0))
-        greedy = _greedy(product, q)
+        greedy = _greedy(product, q, tie_break)
         print(f"{count:>6} sweeps: V at the start {values[product.start]:.4f}; greedy "
               f"{_certified(setup, product, greedy)}")
 
 
-def curriculum(setup, product, counts: list[int], shortening: float, span: int) -> None:
+def curriculum(setup, product, counts: list[int], shortening: float, span: int,
+               tie_break: str) -> None:
     env = BatchedProductEnv(product, 1)  # only for its discounts
     values, stage_product = np.zeros(product.num_states), product
     for sweep in range(1, max(counts) + 1):
@@ -151,7 +153,7 @@ def curriculum(setup, product, counts: list[int], shortening: float, span: int) 
         values = value_iteration(stage_product, 1, values)
         if sweep in counts:
             q = torch.as_tensor(np.nan_to_num(exact_q_values(stage_product, values), nan=0.0))
-            greedy = _greedy(product, q)
+            greedy = _greedy(product, q, tie_break)
             factor = (1 - discounts.gamma_c) / (1 - product.discounts.gamma_c)
             print(f"{sweep:>6} sweeps (horizons shortened {factor:.3g}-fold): V at the start "
                   f"{values[product.start]:.4f}; greedy {_certified(setup, product, greedy)}")
@@ -268,7 +270,7 @@ def expected(setup, product, steps: int, sampled: bool = False,
                   f"{q_start:.4f}; greedy {_certified(setup, product, greedy)}")
 
 
-def noise(setup, product) -> None:
+def noise(setup, product, tie_break: str) -> None:
     q_star = np.nan_to_num(solve_discounted(product).q_values, nan=0.0)
     for relative in (False, True):
         for sigma in (1e-4, 3e-4, 1e-3, 3e-3, 1e-2):
@@ -276,7 +278,7 @@ def noise(setup, product) -> None:
             for seed in range(3):
                 scale = sigma * (np.abs(q_star) if relative else 1.0)
                 noisy = q_star + np.random.default_rng(seed).normal(size=q_star.shape) * scale
-                greedy = _greedy(product, torch.as_tensor(noisy))
+                greedy = _greedy(product, torch.as_tensor(noisy), tie_break)
                 results.append(_certified(setup, product, greedy).replace("certified ", ""))
             print(f"{'relative' if relative else 'absolute'} noise {sigma:g}: "
                   + "; ".join(results))
@@ -289,7 +291,8 @@ def critical(run_dir: Path, checkpoint: str, target: str, extra: list[str]) -> N
     setup = build_setup(cfg)
     product = build_product(setup.game, setup.automaton, setup.discounts)
     config = agent_config(cfg.agent)
-    env = BatchedProductEnv(product, config.num_envs, config.episode_length)
+    env = BatchedProductEnv(product, config.num_envs, config.episode_length,
+                            tie_break=config.tie_break)
     learner = new_learner(cfg, config, env, setup)
     learner.load_state_dict(torch.load(run_dir / checkpoint, weights_only=False)["learner"])
     strategy = learner.strategy(env)
@@ -372,13 +375,14 @@ def main() -> None:
     setup = build_setup(cfg)
     product = build_product(setup.game, setup.automaton, setup.discounts)
     started = time.perf_counter()
+    tie_break = cfg.agent.tie_break  # exact ties of the exact values broken as the agent would
     {"fit": lambda: fit(cfg, setup, product, args.steps),
-     "sweeps": lambda: sweeps(setup, product, sorted(args.counts)),
+     "sweeps": lambda: sweeps(setup, product, sorted(args.counts), tie_break),
      "curriculum": lambda: curriculum(setup, product, sorted(args.counts), args.shortening,
-                                      args.curriculum_sweeps),
+                                      args.curriculum_sweeps, tie_break),
      "horizons": lambda: horizons(setup, product, args.shortenings),
      "nstep": lambda: nstep(setup, product),
-     "noise": lambda: noise(setup, product),
+     "noise": lambda: noise(setup, product, tie_break),
      "dead": lambda: dead(setup, product),
      "expected": lambda: expected(setup, product, args.steps, args.sampled,
                                   args.encoding)}[args.study]()

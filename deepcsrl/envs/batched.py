@@ -31,9 +31,9 @@ def tie_ranks(states: torch.Tensor, num_actions: int) -> torch.Tensor:
 
     A pure function of the state index, the same on every device, in every run and for every
     caller (learners, certification, ``study_deep.py``), so a tied state's greedy action is one
-    memoryless choice — not action 0 everywhere (before session 34: N, the stall against the top
-    wall, wherever a Q-table's initial values or a dead state's zeros tie), nor a fresh coin flip
-    per call. ``states`` must be below ``2**31 // num_actions``.
+    memoryless choice — not action 0 everywhere (N, the stall against the top wall, wherever a
+    Q-table's initial values or a dead state's zeros tie), nor a fresh coin flip per call.
+    ``states`` must be below ``2**31 // num_actions``.
     """
     x = states[:, None] * num_actions + torch.arange(num_actions, device=states.device)
     # the integer hash of Thomas Mueller (a bijection of 32-bit words): every product stays
@@ -42,6 +42,18 @@ def tie_ranks(states: torch.Tensor, num_actions: int) -> torch.Tensor:
         x = (((x >> 16) ^ x) * 0x45D9F3B) & 0xFFFFFFFF
     x = (x >> 16) ^ x
     return x.argsort(dim=-1).argsort(dim=-1)  # distinct keys: ranks 0 … A-1
+
+
+def tie_rank_table(num_states: int, num_actions: int, tie_break: str,
+                   device: str | torch.device = "cpu") -> torch.Tensor:
+    """Every state's preference among exactly tied actions, ``int16 [P, A]`` (higher wins):
+    ``first`` the lowest action index (what ``argmax`` returns), ``ranked`` :func:`tie_ranks`."""
+    if tie_break == "first":
+        descending = torch.arange(num_actions - 1, -1, -1, device=device, dtype=torch.int16)
+        return descending.expand(num_states, num_actions)
+    if tie_break == "ranked":
+        return tie_ranks(torch.arange(num_states, device=device), num_actions).to(torch.int16)
+    raise ValueError(f"tie_break={tie_break!r} is not one of ('first', 'ranked')")
 
 
 @dataclass
@@ -82,12 +94,16 @@ class BatchedProductEnv:
             share ``focus_share`` of the random starts is drawn uniformly; the rest are drawn
             as without them. A reset the user of a simulator chooses, like ``random_start``.
         focus_share: in ``[0, 1]``; 0 (the default) draws exactly as without ``focus_starts``.
+        tie_break: which of exactly tied best actions a learner's greedy choice takes (the
+            table :attr:`tie_rank`, :func:`tie_rank_table`): ``first`` (the lowest index) or
+            ``ranked`` (a fixed hashed order per state, :func:`tie_ranks`).
     """
 
     def __init__(self, product: ProductGame, num_envs: int, max_steps: int = 1000,
                  random_start: bool = True, device: str | torch.device = "cpu",
                  seed: int | None = None, restart_dead: bool = False,
-                 focus_starts: np.ndarray | None = None, focus_share: float = 0.0) -> None:
+                 focus_starts: np.ndarray | None = None, focus_share: float = 0.0,
+                 tie_break: str = "first") -> None:
         if num_envs < 1 or max_steps < 1:
             raise ValueError(f"need num_envs >= 1 and max_steps >= 1, got {num_envs}, {max_steps}")
         if not 0.0 <= focus_share <= 1.0:
@@ -120,8 +136,8 @@ class BatchedProductEnv:
         self.owner = tensor(product.owner, torch.int64)  # [P], 0 controller, 1 environment
         self.action_mask = tensor(product.action_mask, torch.bool)  # [P, A*]
         # each state's fixed preference among exactly tied actions (greedy_actions)
-        self.tie_rank = tie_ranks(torch.arange(self.num_states, device=self.device),
-                                  self.num_actions).to(torch.int16)  # [P, A*]
+        self.tie_rank = tie_rank_table(self.num_states, self.num_actions, tie_break,
+                                       self.device)  # [P, A*]
         self.game_state = tensor(product.game_state, torch.int64)
         self.dra_state = tensor(product.dra_state, torch.int64)
         self.copy = tensor(product.copy, torch.int64)

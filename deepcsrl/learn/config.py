@@ -45,6 +45,16 @@ class PlayOptions(DiscountCurriculum):
     """Share of episode starts drawn among the states an evaluation certifies (the start and
     the grid's cells), the rest uniformly among all states (``focus_share`` of
     :class:`~deepcsrl.envs.batched.BatchedProductEnv`)."""
+    tie_break: str = "first"
+    """Which of exactly tied best actions greedy play, targets and the run's strategy take:
+    ``first``, the lowest action index (``argmax``'s rule; what every figure in README was
+    measured with), or ``ranked``, a fixed order per state drawn by a hash of state and action
+    (:func:`~deepcsrl.envs.batched.tie_ranks`), so that no action (N, a stall against the top
+    wall) is favoured wherever a Q-table's initial values or a dead state's zeros tie."""
+
+    def check_play_choices(self) -> None:
+        if self.tie_break not in TIE_BREAKS:
+            raise ValueError(f"tie_break={self.tie_break!r} is not one of {TIE_BREAKS}")
 
     PLAY_RANGES: ClassVar[dict] = {"episode_length": (1, None, "[]"),
                                    "evaluated_starts": (0, 1, "[]"),
@@ -53,6 +63,8 @@ class PlayOptions(DiscountCurriculum):
 
 
 LOSSES = ("huber", "mse")
+TIE_BREAKS = ("first", "ranked")
+"""``tie_break`` (:func:`deepcsrl.envs.batched.tie_rank_table`)."""
 REPEAT_RETURNS = {"both": (CONTROLLER, ENVIRONMENT), "controller": (CONTROLLER,),
                   "environment": (ENVIRONMENT,), "none": (), "bounds": ()}
 """``repeat_returns`` → the players whose n-step targets run on through their own repeats
@@ -242,6 +254,7 @@ class DeepConfig(PlayOptions):
     """Allowed values, checked by :func:`deepcsrl.options.build_config` and here."""
 
     def __post_init__(self) -> None:
+        self.check_play_choices()
         if self.loss not in LOSSES:
             raise ValueError(f"loss={self.loss!r} is not one of {LOSSES}")
         if self.actor_process and not self.act_ahead:
@@ -331,6 +344,7 @@ class TabularConfig(PlayOptions):
     """Allowed values, checked by :func:`deepcsrl.options.build_config` and here."""
 
     def __post_init__(self) -> None:
+        self.check_play_choices()
         check_ranges(self, self.RANGES)
         if self.action_gap > 0 and self.lam > 0:
             raise ValueError("action_gap > 0 needs one-step targets (lam=0)")

@@ -23,10 +23,10 @@ def greedy_actions(q: torch.Tensor, mask: torch.Tensor, owner: torch.Tensor,
 
     Shapes: ``q, mask, tie_rank [..., A]``, ``owner [...]`` → ``[...]``.
     """
-    best_max = torch.where(mask, q, -torch.inf).amax(dim=-1, keepdim=True)
-    best_min = torch.where(mask, q, torch.inf).amin(dim=-1, keepdim=True)
-    best = torch.where((owner == CONTROLLER)[..., None], best_max, best_min)
-    return torch.where(mask & (q == best), tie_rank, -1).argmax(dim=-1)
+    # the environment's argmin is the argmax of -Q (negation is exact): one max for both players
+    signed = torch.where(mask, torch.where((owner == CONTROLLER)[..., None], q, -q), -torch.inf)
+    best = signed.amax(dim=-1, keepdim=True)
+    return torch.where(signed == best, tie_rank, -1).argmax(dim=-1)
 
 
 def state_values(q: torch.Tensor, mask: torch.Tensor, owner: torch.Tensor) -> torch.Tensor:

@@ -160,7 +160,7 @@ def build_run(cfg: DictConfig, out_dir: Path) -> Run:
     env = BatchedProductEnv(product, config.num_envs, config.episode_length, random_start=True,
                             device=device, seed=int(cfg.seed), restart_dead=config.restart_dead,
                             focus_starts=evaluated_states(setup.grid, product),
-                            focus_share=config.evaluated_starts)
+                            focus_share=config.evaluated_starts, tie_break=config.tie_break)
     learner = new_learner(cfg, config, env, setup)
     env.reset()
     if saved is not None:  # continue bit for bit: learner, plays and their generator
