@@ -53,7 +53,7 @@ def test_random_starts_and_reproducibility(product):
 
 
 def test_terminates_where_the_automaton_can_never_accept_again(product):
-    env = ProductGameEnv(product=product, terminate_dead=True, max_steps=10_000)
+    env = ProductGameEnv(product=product, terminate_dead=True, max_steps=1_000)
     check_env(env, skip_render_check=True)
     ends = 0
     for episode in range(20):
