@@ -68,6 +68,7 @@ def greedy_along_the_run(consistent: bool) -> tuple[list[int], float, np.ndarray
     return played, float(final), learner.q[product.start].numpy()
 
 
+@pytest.mark.slow  # 11 s on idle cores (two learning runs); CI runs it (.ci/run)
 def test_the_greedy_strategy_holds_the_optimum_while_alpha_stays_up():
     # at these discounts the standard operator's stall is worse than GO by (1 − γ²) · V ≈ 10⁻⁵,
     # far inside the noise of a step size of 0.1, so its greedy strategy keeps flipping
