@@ -8,6 +8,7 @@ from test_tabular_minimax_q import gamble
 from torch import nn
 
 from deepcsrl.envs import BatchedProductEnv
+from deepcsrl.envs.batched import tie_ranks
 from deepcsrl.exact import certified_probability, solve_discounted
 from deepcsrl.games import CONTROLLER, ENVIRONMENT, adversary_game, load_map, robust_game
 from deepcsrl.learn.deep import (
@@ -25,7 +26,6 @@ from deepcsrl.learn.networks import (
     relative_grid_features,
 )
 from deepcsrl.learn.replay import Batch
-from deepcsrl.learn.rollout import tie_ranks
 from deepcsrl.logic import translate
 from deepcsrl.product import Discounts, build_product
 

@@ -5,10 +5,11 @@ import pytest
 import torch
 
 from deepcsrl.envs import BatchedProductEnv
+from deepcsrl.envs.batched import tie_ranks
 from deepcsrl.exact import certified_probability, solve_discounted
 from deepcsrl.games import CONTROLLER, ENVIRONMENT, game_from_transitions
 from deepcsrl.learn import TabularConfig, TabularLearner, train_tabular
-from deepcsrl.learn.rollout import greedy_actions, linear_schedule, state_values, tie_ranks
+from deepcsrl.learn.rollout import greedy_actions, linear_schedule, state_values
 from deepcsrl.logic import translate
 from deepcsrl.product import Discounts, build_product
 

@@ -10,13 +10,13 @@ from case_studies import case_study_product
 
 from deepcsrl.configs import compose
 from deepcsrl.envs import BatchedProductEnv
-from deepcsrl.envs.batched import tie_rank_table
+from deepcsrl.envs.batched import tie_rank_table, tie_ranks
 from deepcsrl.experiment import ConfigError
 from deepcsrl.games import CONTROLLER, ENVIRONMENT
 from deepcsrl.learn import DeepConfig, TabularConfig
 from deepcsrl.learn.deep import DeepLearner
 from deepcsrl.learn.networks import product_state_features
-from deepcsrl.learn.rollout import greedy_actions, greedy_strategy, tie_ranks
+from deepcsrl.learn.rollout import greedy_actions, greedy_strategy
 from deepcsrl.learn.tabular import TabularLearner
 from deepcsrl.run.config import build_run
 

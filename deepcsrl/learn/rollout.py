@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from deepcsrl.envs.batched import BatchedProductEnv, tie_ranks  # noqa: F401 (re-exported)
+from deepcsrl.envs.batched import BatchedProductEnv
 from deepcsrl.games.game import CONTROLLER
 from deepcsrl.learn.config import DiscountCurriculum
 from deepcsrl.product import Discounts
@@ -18,8 +18,8 @@ from deepcsrl.product import Discounts
 def greedy_actions(q: torch.Tensor, mask: torch.Tensor, owner: torch.Tensor,
                    tie_rank: torch.Tensor) -> torch.Tensor:
     """Argmax over available actions where ``owner`` is the controller, argmin elsewhere; among
-    exactly tied best actions the one whose ``tie_rank`` (:func:`tie_ranks` of the states) is
-    highest (``env.tie_rank`` has them for every state).
+    exactly tied best actions the one whose ``tie_rank`` is highest (rows of
+    :func:`~deepcsrl.envs.batched.tie_rank_table`; ``env.tie_rank`` has every state's).
 
     Shapes: ``q, mask, tie_rank [..., A]``, ``owner [...]`` → ``[...]``.
     """
