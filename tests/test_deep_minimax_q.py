@@ -252,7 +252,7 @@ def certified_after_learning_the_tiny_game(**options) -> float:
 
 
 @pytest.mark.parametrize("n_step, relabel, action_gap", [
-    (1, False, 0.0),
+    pytest.param(1, False, 0.0, marks=pytest.mark.slow),  # 24-28 s; CI runs it (.ci/run)
     pytest.param(4, True, 0.9, marks=pytest.mark.slow),  # 16 s; CI runs it (.ci/run)
 ])
 def test_learns_a_tiny_game_to_its_exact_optimum(n_step, relabel, action_gap):
