@@ -39,6 +39,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from deepcsrl.experiment import configured_discounts_check
 from deepcsrl.io import finite_or_none, save_array, write_atomic, write_json
+from deepcsrl.learn.final_check import check_final_strategy
 from deepcsrl.processes import starting_worker
 from deepcsrl.run.checkpoints import (
     CHECKPOINT_VERSION,
@@ -211,8 +212,23 @@ def _train(cfg: DictConfig, out_dir: Path) -> dict:
         stop_rule.diverged += f"; {out_dir / 'checkpoint.pt'} keeps the last good state"
         log.error(stop_rule.diverged)
     seconds = learning_seconds + time.perf_counter() - learning_started
+    final_check = None
+    if cfg.train.final_check and evaluator.tolerance == 0:  # model-free: the simulator's plays
+        final_check = check_final_strategy(
+            learner, env, product, cfg.train.final_check_tolerances,
+            plays=int(cfg.train.final_check_plays), burn_in=run.config.episode_length,
+            window=run.config.episode_length, seed=int(cfg.seed))
+        log.info("final check: the greedy strategy accepted %.3f of %d simulated plays from the "
+                 "start (its value there %.4f)%s", final_check.accepting[0.0], final_check.plays,
+                 final_check.value_at_start, "" if final_check.greedy_consistent else
+                 "; mixed: " + ", ".join(f"tolerance {tau:g} {share:.3f}" for tau, share in
+                                         final_check.accepting.items() if tau > 0)
+                 + (f"; the run ends with tolerance {final_check.tolerance:g}"
+                    if final_check.tolerance > 0 else "; the greedy strategy stays"))
+        evaluator.tolerance = final_check.tolerance
     final = evaluator(learner, env)  # the final strategy counts: certified here, now
-    if not record.history or record.history[-1]["env_steps"] != learner.env_steps:
+    if (not record.history or record.history[-1]["env_steps"] != learner.env_steps
+            or evaluator.tolerance != float(cfg.train.tolerance)):  # a mixed one: entered too
         enter(final, lambda: checkpoint_state(learner, env))
     result = {
         "agent": cfg.agent.name,
@@ -232,7 +248,9 @@ def _train(cfg: DictConfig, out_dir: Path) -> dict:
                                     else float(bounds.upper[bounds.product.start])),
                   "q_value": q_start(learner)},
         "best": record.best,
-        "strategy": {"tolerance": evaluator.tolerance, "wrong_states": final.wrong_states,
+        "strategy": {"tolerance": evaluator.tolerance,
+                     "final_check": None if final_check is None else final_check.as_dict(),
+                     "wrong_states": final.wrong_states,
                      "grid_wrong_states": final.grid_wrong_states,
                      "worst_gap": final.worst_gap, "mixed_certified_probability": final.mixed},
         "grid": {"certified_probability": final.grid, "optimum_lower": evaluator.optimum_grid,

@@ -13,7 +13,7 @@ from deepcsrl.training import train
 
 TINY = ["+exp=robust", "agent=tabular", "agent.total_steps=100000", "agent.num_envs=256",
         "train.log_every=5", "train.eval_every=20000", "train.checkpoint_every_s=1e-9", "seed=3",
-        "train.background_certification=true"]
+        "train.background_certification=true", "train.final_check=false"]
 COMPARED = ("env_steps", "certified_probability", "certified_grid_mean", "wrong_states")
 LATE = 3
 """Callbacks a certification stays in flight."""

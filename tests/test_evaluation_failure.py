@@ -15,7 +15,7 @@ from deepcsrl.training import train
 
 TINY = ["+exp=robust", "agent=tabular", "agent.total_steps=120000", "agent.num_envs=256",
         "train.log_every=10", "train.eval_every=50000", "seed=3",
-        "train.report_tolerances=[0.001]"]
+        "train.report_tolerances=[0.001]", "train.final_check=false"]
 
 
 def test_a_failed_certification_is_marked_and_the_run_goes_on(tmp_path, monkeypatch, caplog):

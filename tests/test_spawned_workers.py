@@ -17,7 +17,7 @@ import pytest
 from deepcsrl.processes import Parcel, starting_worker
 
 TINY = ["+exp=robust", "train.log_every=1", "train.background_certification=true",
-        "solve.cache_dir=null"]
+        "solve.cache_dir=null", "train.final_check=false"]
 
 
 def launch(tmp_path, script: str, overrides: list[str]) -> tuple[subprocess.CompletedProcess, dict]:

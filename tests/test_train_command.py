@@ -12,7 +12,9 @@ import torch
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["+exp=robust", "agent=tabular", "agent.total_steps=120000", "agent.num_envs=256",
-        "train.log_every=10", "train.eval_every=50000", "seed=3"]
+        "train.log_every=10", "train.eval_every=50000", "seed=3", "train.final_check=false"]
+"""A finished tabular run in ~8 s. Without the final strategy's simulated check (1.5-3 s a run,
+tests/test_final_check.py), which the results test below runs as the default does."""
 TINY_DEEP = ["+exp=adversary", "agent.total_steps=40000", "agent.num_envs=64", "agent.n_step=4",
              "agent.hidden=32", "agent.batch_size=256", "agent.learning_starts=2000",
              "agent.buffer_size=50000", "agent.gradient_steps=8", "train.log_every=5",
@@ -27,10 +29,15 @@ def train(run_dir, *overrides):
 
 
 def test_writes_results_checkpoints_and_tensorboard(tmp_path):
-    result = train(tmp_path, *TINY, "train.report_tolerances=[0.001]")
+    result = train(tmp_path, *TINY, "train.report_tolerances=[0.001]", "train.final_check=true")
     assert result.returncode == 0, result.stderr
     data = json.loads((tmp_path / "train_result.json").read_text())
     assert data["agent"] == "tabular" and data["env_steps"] >= 120000 and data["finished"]
+    check = data["strategy"]["final_check"]  # simulated from the start, 2 x 1000 steps a play
+    assert check["plays"] == 1024 and check["burn_in"] == check["window"] == 1000
+    assert 0.0 <= check["accepting"]["0.0"] <= 1.0
+    assert check["value_at_start"] == pytest.approx(data["start"]["q_value"])
+    assert data["strategy"]["tolerance"] == check["tolerance"]
     assert data["start"]["optimum_lower"] == pytest.approx(1.0)  # robust: optimum 1
     assert data["start"]["optimum_upper"] == pytest.approx(1.0)
     assert 0.0 <= data["start"]["certified_probability"] <= 1.0

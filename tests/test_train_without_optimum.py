@@ -12,7 +12,7 @@ from deepcsrl.experiment import ConfigError
 from deepcsrl.training import train
 
 TINY = ["+exp=robust", "agent=tabular", "agent.total_steps=60000", "agent.num_envs=256",
-        "train.log_every=10", "train.eval_every=50000", "seed=3"]
+        "train.log_every=10", "train.eval_every=50000", "seed=3", "train.final_check=false"]
 
 
 def test_skip_trains_and_certifies_without_the_optimum(tmp_path, monkeypatch, caplog):

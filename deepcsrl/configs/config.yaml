@@ -67,6 +67,13 @@ train:
                               # uniformly over game actions within tolerance*|max Q| of the best
   report_tolerances: []       # also certify the mixed strategy at these tolerances (history, TB);
                               # each costs one more certification per evaluation
+  final_check: true           # with tolerance 0, simulate the final greedy strategy from the start
+                              # (model-free: plays of the learner's simulator); where it accepts
+                              # clearly less than half its value at the start, the final strategy
+                              # is the mixed one of final_check_tolerances that plays best
+                              # (deepcsrl/learn/final_check.py; train_result.json strategy.final_check)
+  final_check_tolerances: [0.001, 0.01, 0.05]
+  final_check_plays: 1024     # plays of 2 x agent.episode_length steps each (burn-in, then window)
 
 hydra:
   run:

@@ -60,13 +60,15 @@ def agent_config(agent: DictConfig):
 TRAIN_RANGES = {"train.eval_every": (1, None, "[]"), "train.log_every": (1, None, "[]"),
                 "train.checkpoint_every_s": (0, None, "()"), "train.tolerance": (0, 1, "[)"),
                 "train.progress_every_s": (0, None, "()"),
-                "train.stop_after_steps": (1, None, "[]"), "threads": (1, None, "[]")}
+                "train.stop_after_steps": (1, None, "[]"), "threads": (1, None, "[]"),
+                "train.final_check_plays": (2, None, "[]")}
 """Allowed values of the train command's own options (None allowed where it is a default)."""
 TRAIN_TYPES = {"seed": int, "train.eval_every": int, "train.log_every": int,
                "train.checkpoint_every_s": float, "train.tolerance": float,
                "train.progress_every_s": float,
                "train.stop_after_steps": int | None, "threads": int | None,
                "train.resume": bool, "train.overwrite": bool, "train.figure_every_eval": bool,
+               "train.final_check": bool, "train.final_check_plays": int,
                "device": str}
 
 
@@ -76,9 +78,13 @@ def check_train_options(cfg: DictConfig) -> None:
         values = {key: coerce(key, OmegaConf.select(cfg, key), annotation)
                   for key, annotation in TRAIN_TYPES.items()}
         check_ranges(values, TRAIN_RANGES)
-        for tau in cfg.train.report_tolerances:
-            check_range("train.report_tolerances", coerce("train.report_tolerances", tau, float),
-                        0, 1, "()")
+        for key in ("train.report_tolerances", "train.final_check_tolerances"):
+            listed = OmegaConf.select(cfg, key)
+            if not OmegaConf.is_list(listed):
+                raise ValueError(f"{key} must be a list of tolerances, e.g. [0.01], "
+                                 f"got {listed!r}")
+            for tau in listed:
+                check_range(key, coerce(key, tau, float), 0, 1, "()")
     except ValueError as error:
         raise ConfigError(str(error)) from None
     background = cfg.train.get("background_certification", "auto")

@@ -43,6 +43,8 @@ class Snapshot:
     greedy: np.ndarray
     strategy: np.ndarray
     mixed: dict
+    tolerance: float = 0.0
+    """The run's strategy's: 0.0 where it is the greedy one."""
 
 
 @dataclass
@@ -70,6 +72,8 @@ class Evaluation:
     """Like ``wrong_states``, over the controller states reachable from every evaluated state
     (the start and the grid table's): a strategy right from the start can still be wrong where
     plays from other cells go, which is what lowers the grid mean."""
+    tolerance: float = 0.0
+    """The certified strategy's tolerance (:class:`Snapshot`): 0.0 for the greedy one."""
 
 
 class Evaluator:
@@ -106,7 +110,8 @@ class Evaluator:
         greedy = learner.strategy(env)
         return Snapshot(learner.env_steps, greedy,
                         learner.strategy(env, self.tolerance) if self.tolerance > 0 else greedy,
-                        {str(tau): learner.strategy(env, tau) for tau in self.report_tolerances})
+                        {str(tau): learner.strategy(env, tau) for tau in self.report_tolerances},
+                        self.tolerance)
 
     def certify(self, snapshot: Snapshot) -> Evaluation:
         """Certify a snapshot (in this process or a :class:`BackgroundCertifier`'s). A strategy
@@ -135,7 +140,8 @@ class Evaluator:
                           None if diagnosis is None else diagnosis.wrong_states,
                           float("nan") if diagnosis is None else diagnosis.worst_gap,
                           mixed, time.perf_counter() - started, error,
-                          None if grid_diagnosis is None else grid_diagnosis.wrong_states)
+                          None if grid_diagnosis is None else grid_diagnosis.wrong_states,
+                          snapshot.tolerance)
 
     def _mixed(self, tau: str, strategy: np.ndarray) -> float:
         """Certified probability at the start of the mixed strategy at ``tau`` (nan on failure)."""
@@ -264,10 +270,12 @@ class Record:
                              "worst_gap": evaluation.worst_gap,
                              "grid_wrong_states": evaluation.grid_wrong_states,
                              "mixed_certified_probability": evaluation.mixed,
+                             "tolerance": evaluation.tolerance,
                              **({"error": evaluation.error} if evaluation.error else {})})
         if may_be_best and evaluation.start > self.best["certified_probability"]:
             self.best = {"certified_probability": evaluation.start,
                          "env_steps": evaluation.env_steps,
-                         "certified_grid_mean": evaluation.grid_mean}
+                         "certified_grid_mean": evaluation.grid_mean,
+                         "tolerance": evaluation.tolerance}
             return True
         return False

@@ -1,0 +1,146 @@
+"""The run's final strategy checked by simulation, model-free: does playing it earn what its
+values predict? If not, a tolerance-mixed strategy that plays better in simulation ends the run.
+
+Why: where the discounted values of a game are flat (every state worth ~0.84, the moves a
+learner must tell apart 10⁻⁶–10⁻³ below the best relatively, e.g. a two-pair formula on a user's
+map), learned values cannot rank the near-tied moves, and one wrong near-tie per cell closes a
+loop that never visits B: the greedy strategy then satisfies the formula with probability 0
+although its values promise ~0.84. Mixing the near-tied moves uniformly (Mungojerrie's
+``--tolerance``) cannot keep to such a loop, but on other games it mixes in moves that lose
+(robust's case study). Simulation tells the two apart without the model: plays of the learner's
+own simulator (:class:`~deepcsrl.envs.BatchedProductEnv`) from the start, both players following
+the candidate strategy (the environment its greedy action, the learner's model of the worst case).
+
+A play counts as accepting when, after ``burn_in`` steps, its next ``window`` steps earn a reward
+(a B visit) and take no step discounted by ``γ_C`` (a C visit or an ε-switch's dummy): the play
+has settled in a part of the game where one Rabin pair holds. The greedy strategy is kept unless
+its accepting share is clearly (``SAMPLING_ERRORS`` standard errors) below half of its own value
+at the start (the learned discounted value, which approaches the satisfaction probability as the
+discounts approach 1). A strategy certified ``p`` satisfies the formula with probability at least
+``p`` against any environment strategy, the simulated one included, so a greedy strategy
+certified at the optimum is replaced only where its learned value at the start exceeds about
+twice the optimum, or where the window misreads its plays. Then the candidate with the largest
+accepting share ends the run (the smallest tolerance within sampling error of it; the greedy one
+if none does clearly better).
+
+Limits: the environment plays the learner's greedy strategy, not the worst case against the
+mixed one, so a mixed strategy can simulate better than it certifies; plays start at the start
+state only (the grid's other cells are not simulated); B visits rarer than once per ``window``
+steps read as rejection for every candidate alike.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import torch
+
+from deepcsrl.envs import BatchedProductEnv
+
+SAMPLING_ERRORS = 3.0
+"""How many standard errors of a share a difference must exceed to count as clear."""
+
+
+@dataclass
+class FinalCheck:
+    """What :func:`check_final_strategy` found.
+
+    Attributes:
+        value_at_start: the learner's greedy Q-value at the start (unscaled, a probability).
+        plays, burn_in, window: the simulation's size (plays from the start; steps).
+        accepting: tolerance (0.0: the greedy strategy) → share of accepting plays, in [0, 1].
+        greedy_consistent: the greedy strategy accepted at least half its value at the start
+            (within sampling error), so no mixed strategy was simulated.
+        tolerance: the chosen strategy's tolerance; 0.0 keeps the greedy one.
+    """
+
+    value_at_start: float
+    plays: int
+    burn_in: int
+    window: int
+    accepting: dict[float, float] = field(default_factory=dict)
+    greedy_consistent: bool = True
+    tolerance: float = 0.0
+
+    def as_dict(self) -> dict:
+        return {"value_at_start": self.value_at_start, "plays": self.plays,
+                "burn_in": self.burn_in, "window": self.window,
+                "accepting": {str(tau): share for tau, share in self.accepting.items()},
+                "greedy_consistent": self.greedy_consistent, "tolerance": self.tolerance}
+
+
+def standard_error(share: float, plays: int) -> float:
+    """Of a share of ``plays`` Bernoulli outcomes; at least that of one play in ``plays``."""
+    share = min(max(share, 1.0 / plays), 1.0 - 1.0 / plays) if plays > 1 else 0.5
+    return math.sqrt(share * (1.0 - share) / plays)
+
+
+@torch.no_grad()
+def accepting_shares(product, strategies: torch.Tensor, plays: int, burn_in: int, window: int,
+                     device: str | torch.device = "cpu", seed: int = 0) -> list[float]:
+    """For each strategy, the share of its ``plays`` plays from the start (a fresh
+    :class:`~deepcsrl.envs.BatchedProductEnv` of ``product``, all strategies' plays stepped
+    at once) that earn a reward and take no ``γ_C``-discounted step in the ``window`` steps after
+    ``burn_in``, every state's action drawn from the strategy.
+
+    Args:
+        strategies: ``float [C, P, A*]``, each a distribution over every state's available
+            actions (rows sum to 1; pure strategies are one-hot rows).
+
+    Returns: ``C`` shares in [0, 1].
+    """
+    count, num_states, num_actions = strategies.shape
+    env = BatchedProductEnv(product, plays * count, burn_in + window + 1, random_start=False,
+                            device=device, seed=seed)
+    gamma_c = float(product.discounts.gamma_c)  # a step discounted by at most it visits C
+    generator = torch.Generator(device=env.device).manual_seed(seed)
+    cumulative = strategies.to(env.device).cumsum(dim=2).reshape(count * num_states, num_actions)
+    offset = torch.arange(count, device=env.device).repeat_interleave(plays) * num_states
+    state = env.reset()
+    rewarded = torch.zeros(env.num_envs, dtype=torch.bool, device=env.device)
+    rejected = torch.zeros_like(rewarded)
+    for t in range(burn_in + window):
+        u = torch.rand(env.num_envs, 1, generator=generator, device=env.device,
+                       dtype=cumulative.dtype)
+        rows = cumulative.index_select(0, offset + state)  # [C * plays, A*]
+        action = torch.searchsorted(rows, u, right=True)[:, 0].clamp(max=num_actions - 1)
+        step = env.step(action, check=False)  # (the clamp: round-off past the last action)
+        if t >= burn_in:
+            rewarded |= step.reward > 0
+            rejected |= step.discount <= gamma_c
+        state = step.state
+    accepted = (rewarded & ~rejected).reshape(count, plays).double().mean(dim=1)
+    return [float(share) for share in accepted]
+
+
+def check_final_strategy(learner, env: BatchedProductEnv, product, tolerances, plays: int = 1024,
+                         burn_in: int = 1000, window: int = 1000, seed: int = 0) -> FinalCheck:
+    """Simulate ``learner``'s greedy strategy from the start; where it accepts clearly less than
+    half of its value at the start, also each tolerance-mixed strategy (``tolerances``, each in
+    (0, 1)), and choose as the module docstring says. ``env``: the run's environment (its tie
+    rule and device); ``product``: its product game."""
+    start = torch.tensor([product.start], device=env.device)
+    q = learner.q_values(start)[0]
+    value = float(q[env.action_mask[product.start]].max())
+    check = FinalCheck(value, plays, burn_in, window)
+    greedy = torch.as_tensor(learner.strategy(env), device=env.device)
+    pure = torch.nn.functional.one_hot(greedy, env.num_actions).double()[None]  # [1, P, A*]
+    shares = accepting_shares(product, pure, plays, burn_in, window, env.device, seed)
+    check.accepting[0.0] = shares[0]
+    if not math.isfinite(value) or (
+            shares[0] + SAMPLING_ERRORS * standard_error(shares[0], plays) >= 0.5 * value):
+        return check
+    check.greedy_consistent = False
+    taus = sorted(float(t) for t in tolerances)
+    if not taus:
+        return check
+    mixed = torch.stack([torch.as_tensor(learner.strategy(env, tau), device=env.device)
+                         for tau in taus])  # [C, P, A*]
+    check.accepting.update(zip(taus, accepting_shares(product, mixed, plays, burn_in, window,
+                                                      env.device, seed + 1)))
+    best = max(check.accepting.values())
+    margin = SAMPLING_ERRORS * standard_error(best, plays)
+    if best - shares[0] > margin:  # the smallest tolerance within sampling error of the best
+        check.tolerance = min(tau for tau, s in check.accepting.items() if s >= best - margin)
+    return check
