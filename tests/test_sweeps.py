@@ -60,7 +60,7 @@ def test_the_shipped_slurm_launcher_config_composes():
     assert (launcher.cpus_per_task, launcher.max_num_timeout) == (2, 0)
 
 
-def fake_run(run_dir, seed, overrides, finals):
+def fake_run(run_dir, seed, overrides, finals, tolerance=0.0):
     """A run dir as the train command leaves it: .hydra/overrides.yaml and train_result.json."""
     import json
 
@@ -74,7 +74,8 @@ def fake_run(run_dir, seed, overrides, finals):
               "best": {"certified_probability": max(finals)},
               "grid": {"certified_mean": finals[-1] / 2, "optimum_mean": 0.1},
               "env_steps": 1000 * len(finals), "seconds": 10.0, "startup_seconds": 2.0,
-              "sps": 100.0, "finished": True, "history": history}
+              "sps": 100.0, "finished": True, "history": history,
+              "strategy": {"tolerance": tolerance}}
     (run_dir / "train_result.json").write_text(json.dumps(result))
 
 
@@ -90,7 +91,7 @@ def test_first_and_held_from_tell_a_flipping_run_from_a_settled_one():
 
 def test_summarize_groups_runs_by_their_overrides_without_the_seed(tmp_path):
     fake_run(tmp_path / "0", 0, ["+exp=adversary", "agent=tabular"], [0.0, 0.2])
-    fake_run(tmp_path / "1", 1, ["+exp=adversary", "agent=tabular"], [0.1, 0.2])
+    fake_run(tmp_path / "1", 1, ["+exp=adversary", "agent=tabular"], [0.1, 0.2], tolerance=0.01)
     fake_run(tmp_path / "2", 0, ["+exp=adversary"], [0.0, 0.0])
     out = tmp_path / "report"
     assert summarize([str(tmp_path), "--out", str(out)]) == 0
@@ -101,12 +102,14 @@ def test_summarize_groups_runs_by_their_overrides_without_the_seed(tmp_path):
         ("1", "+exp=adversary agent=tabular", "1", "0.2", "0.2"),
         ("2", "+exp=adversary", "0", "0.0", "0.0")]
     assert [float(r["grid_ratio"]) for r in rows] == [1.0, 1.0, 0.0]
+    assert [float(r["final_tolerance"]) for r in rows] == [0.0, 0.01, 0.0]  # 0.01: mixed
     assert [float(r["wall_s"]) for r in rows] == [12.0, 12.0, 12.0]
     # first evaluation at >= 0.99x the optimum 0.2, and the one from which all later ones are
     assert [(r["first"], r["held_from"]) for r in rows] == [("2000", "2000"), ("2000", "2000"),
                                                            ("", "")]
     table = (out / "summary.md").read_text()
-    assert "| 1 | +exp=adversary agent=tabular | 1 | 0.2 | 0.2 | 0.2 | 2,000 | 2,000 | 1 |" in table
+    assert ("| 1 | +exp=adversary agent=tabular | 1 | 0.2 | 0.01 | 0.2 | 0.2 | 2,000 | 2,000 | 1 |"
+            in table)
     assert (out / "curves.png").stat().st_size > 10_000
     # runs named on the command line themselves are named by their own dirs
     assert summarize([str(tmp_path / "1"), str(tmp_path / "0"), "--out", str(out)]) == 0

@@ -25,8 +25,10 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-COLUMNS = ("run", "overrides", "seed", "final", "best", "optimum", "first", "held_from",
-           "grid_ratio", "env_steps", "wall_s", "sps", "finished")
+COLUMNS = ("run", "overrides", "seed", "final", "final_tolerance", "best", "optimum", "first",
+           "held_from", "grid_ratio", "env_steps", "wall_s", "sps", "finished")
+"""``final_tolerance``: the final strategy's (0: the greedy one; > 0 where ``train.tolerance``
+or the final check, ``train.final_check``, chose a mixed one)."""
 
 NEAR_OPTIMUM = 0.99
 """``first`` and ``held_from`` count an evaluation certified ≥ this × the optimum at the start."""
@@ -80,6 +82,7 @@ def row(run_dir: Path, result: dict, name: str) -> dict:
     return {"run": name, "overrides": " ".join(overrides),
             "seed": result["config"]["seed"],
             "final": result["start"]["certified_probability"],
+            "final_tolerance": result.get("strategy", {}).get("tolerance"),
             "best": result["best"]["certified_probability"],
             "optimum": optimum, "first": first, "held_from": held, "grid_ratio": ratio,
             "env_steps": result["env_steps"], "wall_s": round(wall, 1), "sps": result["sps"],
