@@ -224,7 +224,8 @@ def _train(cfg: DictConfig, out_dir: Path) -> dict:
                  "; mixed: " + ", ".join(f"tolerance {tau:g} {share:.3f}" for tau, share in
                                          final_check.accepting.items() if tau > 0)
                  + (f"; the run ends with tolerance {final_check.tolerance:g}"
-                    if final_check.tolerance > 0 else "; the greedy strategy stays"))
+                    if final_check.tolerance > 0 else "; the greedy strategy stays")
+                 + f" ({final_check.seconds:.1f} s)")
         evaluator.tolerance = final_check.tolerance
     final = evaluator(learner, env)  # the final strategy counts: certified here, now
     if (not record.history or record.history[-1]["env_steps"] != learner.env_steps

@@ -35,6 +35,7 @@ def test_writes_results_checkpoints_and_tensorboard(tmp_path):
     assert data["agent"] == "tabular" and data["env_steps"] >= 120000 and data["finished"]
     check = data["strategy"]["final_check"]  # simulated from the start, 2 x 1000 steps a play
     assert check["plays"] == 1024 and check["burn_in"] == check["window"] == 1000
+    assert check["seconds"] > 0
     assert 0.0 <= check["accepting"]["0.0"] <= 1.0
     assert check["value_at_start"] == pytest.approx(data["start"]["q_value"])
     assert data["strategy"]["tolerance"] == check["tolerance"]

@@ -32,6 +32,7 @@ steps read as rejection for every candidate alike.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 import torch
@@ -53,6 +54,7 @@ class FinalCheck:
         greedy_consistent: the greedy strategy accepted at least half its value at the start
             (within sampling error), so no mixed strategy was simulated.
         tolerance: the chosen strategy's tolerance; 0.0 keeps the greedy one.
+        seconds: the check's wall time.
     """
 
     value_at_start: float
@@ -62,12 +64,14 @@ class FinalCheck:
     accepting: dict[float, float] = field(default_factory=dict)
     greedy_consistent: bool = True
     tolerance: float = 0.0
+    seconds: float = 0.0
 
     def as_dict(self) -> dict:
         return {"value_at_start": self.value_at_start, "plays": self.plays,
                 "burn_in": self.burn_in, "window": self.window,
                 "accepting": {str(tau): share for tau, share in self.accepting.items()},
-                "greedy_consistent": self.greedy_consistent, "tolerance": self.tolerance}
+                "greedy_consistent": self.greedy_consistent, "tolerance": self.tolerance,
+                "seconds": self.seconds}
 
 
 def standard_error(share: float, plays: int) -> float:
@@ -120,6 +124,13 @@ def check_final_strategy(learner, env: BatchedProductEnv, product, tolerances, p
     half of its value at the start, also each tolerance-mixed strategy (``tolerances``, each in
     (0, 1)), and choose as the module docstring says. ``env``: the run's environment (its tie
     rule and device); ``product``: its product game."""
+    started = time.perf_counter()
+    check = _check(learner, env, product, tolerances, plays, burn_in, window, seed)
+    check.seconds = time.perf_counter() - started
+    return check
+
+
+def _check(learner, env, product, tolerances, plays, burn_in, window, seed) -> FinalCheck:
     start = torch.tensor([product.start], device=env.device)
     q = learner.q_values(start)[0]
     value = float(q[env.action_mask[product.start]].max())
