@@ -9,6 +9,7 @@ only; no learner reads the model):
     python scripts/study_deep.py expected --exp adversary # the learner's updates on exact targets
     python scripts/study_deep.py noise --exp adversary    # how precise Q must be to certify
     python scripts/study_deep.py critical --run DIR       # which wrong actions of a run cost it
+    python scripts/study_deep.py check --run DIR          # the final check, candidates certified
     python scripts/study_deep.py dead --exp adversary     # steps spent in dead states
 
 ``fit``: how well the experiment's network (its ``agent.encoding``, ``hidden``, ``layers``;
@@ -42,6 +43,9 @@ grid``: the grid mean reached with all of them corrected), each with
 its exact and learned Q-values: whether a run fails for want of precision or of learning.
 Overrides after it apply on top of the run's (``exact.backend=native`` where Storm keeps
 giving up: at N = 10 each such certification first waits for Storm's 3 s limit).
+``check``: the final check (``train.final_check``, :mod:`deepcsrl.learn.final_check`) on a
+run's checkpoint as the run's end does it (the same seed: the same shares), and each simulated
+strategy's certified probability at the start beside its accepting share.
 ``dead``: the share of env steps spent in dead states (:meth:`~deepcsrl.logic.RabinAutomaton.
 dead_states`: worth 0 whatever is played) by the exact optimal strategy of both players played
 ε-greedily from random starts (4,096 plays, 1,000-step episodes, the last 2,000 of 3,000 steps),
@@ -68,6 +72,7 @@ from deepcsrl.exact.discounted import value_iteration
 from deepcsrl.experiment import build_setup, evaluated_states, grid_mean, grid_table
 from deepcsrl.games import CONTROLLER
 from deepcsrl.learn.deep import n_step_transitions
+from deepcsrl.learn.final_check import check_final_strategy
 from deepcsrl.learn.networks import (
     QNetwork,
     one_hot_game_features,
@@ -284,7 +289,9 @@ def noise(setup, product, tie_break: str) -> None:
                   + "; ".join(results))
 
 
-def critical(run_dir: Path, checkpoint: str, target: str, extra: list[str]) -> None:
+def load_run(run_dir: Path, checkpoint: str, extra: list[str]):
+    """A train run's config (its overrides, then ``extra``), setup, product, agent config,
+    environment and the learner restored from ``checkpoint``."""
     overrides = [o for o in OmegaConf.load(run_dir / ".hydra" / "overrides.yaml")
                  if not o.startswith("hydra")]
     cfg = compose([*overrides, *extra])  # extra: e.g. exact.backend=native
@@ -295,6 +302,31 @@ def critical(run_dir: Path, checkpoint: str, target: str, extra: list[str]) -> N
                             tie_break=config.tie_break)
     learner = new_learner(cfg, config, env, setup)
     learner.load_state_dict(torch.load(run_dir / checkpoint, weights_only=False)["learner"])
+    return cfg, setup, product, config, env, learner
+
+
+def check(run_dir: Path, checkpoint: str, extra: list[str]) -> None:
+    """The final check (``train.final_check``) on a run's checkpoint, as the run's end does it,
+    and each simulated strategy's certified probability at the start beside its share."""
+    cfg, setup, product, config, env, learner = load_run(run_dir, checkpoint, extra)
+    found = check_final_strategy(learner, env, product, cfg.train.final_check_tolerances,
+                                 plays=int(cfg.train.final_check_plays),
+                                 burn_in=config.episode_length, window=config.episode_length,
+                                 seed=int(cfg.seed))
+    print(f"{run_dir / checkpoint} at {learner.env_steps:,} env steps: value at the start "
+          f"{found.value_at_start:.4f}, {found.plays} plays of {found.burn_in} + {found.window} "
+          f"steps ({found.seconds:.1f} s)")
+    for tau, share in found.accepting.items():
+        strategy = learner.strategy(env, tau) if tau > 0 else learner.strategy(env)
+        certified = certified_probability(product, strategy, sources=np.array([product.start]),
+                                          backend=cfg.exact.backend)[product.start]
+        name = "greedy" if tau == 0 else f"tolerance {tau:g}"
+        print(f"  {name}: accepting share {share:.4f}, certified {certified:.4f}"
+              + ("  <- the run's strategy" if tau == found.tolerance else ""))
+
+
+def critical(run_dir: Path, checkpoint: str, target: str, extra: list[str]) -> None:
+    cfg, setup, product, config, env, learner = load_run(run_dir, checkpoint, extra)
     strategy = learner.strategy(env)
     learned = learner.q_values(torch.arange(product.num_states)).numpy()
     solution = solve_discounted(product)
@@ -341,9 +373,10 @@ def critical(run_dir: Path, checkpoint: str, target: str, extra: list[str]) -> N
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("study", choices=("fit", "sweeps", "curriculum", "horizons", "nstep",
-                                          "expected", "noise", "critical", "dead"))
-    parser.add_argument("--run", type=Path, help="critical: a train run's dir")
-    parser.add_argument("--checkpoint", default="checkpoint.pt", help="critical: its file")
+                                          "expected", "noise", "critical", "check", "dead"))
+    parser.add_argument("--run", type=Path, help="critical, check: a train run's dir")
+    parser.add_argument("--checkpoint", default="checkpoint.pt",
+                        help="critical, check: its file")
     parser.add_argument("--target", choices=("start", "grid"), default="start",
                         help="critical: what the corrections must reach, the optimum at the "
                              "start or the grid mean with every wrong state corrected")
@@ -367,9 +400,11 @@ def main() -> None:
                         help="Hydra overrides, e.g. discounts.gamma_b=0.995")
     args = parser.parse_intermixed_args()  # overrides before or after options
     torch.set_num_threads(1)
+    if args.study in ("critical", "check") and args.run is None:
+        parser.error(f"{args.study} needs --run DIR")
+    if args.study == "check":
+        return check(args.run, args.checkpoint, args.overrides)
     if args.study == "critical":
-        if args.run is None:
-            parser.error("critical needs --run DIR")
         return critical(args.run, args.checkpoint, args.target, args.overrides)
     cfg = compose([f"+exp={args.exp}", *args.overrides])
     setup = build_setup(cfg)
