@@ -218,14 +218,7 @@ def _train(cfg: DictConfig, out_dir: Path) -> dict:
             learner, env, product, cfg.train.final_check_tolerances,
             plays=int(cfg.train.final_check_plays), burn_in=run.config.episode_length,
             window=run.config.episode_length, seed=int(cfg.seed))
-        log.info("final check: the greedy strategy accepted %.3f of %d simulated plays from the "
-                 "start (its value there %.4f)%s", final_check.accepting[0.0], final_check.plays,
-                 final_check.value_at_start, "" if final_check.greedy_consistent else
-                 "; mixed: " + ", ".join(f"tolerance {tau:g} {share:.3f}" for tau, share in
-                                         final_check.accepting.items() if tau > 0)
-                 + (f"; the run ends with tolerance {final_check.tolerance:g}"
-                    if final_check.tolerance > 0 else "; the greedy strategy stays")
-                 + f" ({final_check.seconds:.1f} s)")
+        log.info("final check: %s", final_check.summary())
         evaluator.tolerance = final_check.tolerance
     final = evaluator(learner, env)  # the final strategy counts: certified here, now
     if (not record.history or record.history[-1]["env_steps"] != learner.env_steps

@@ -84,6 +84,8 @@ def test_a_greedy_stall_its_values_contradict_is_replaced_by_the_mixed_strategy(
     assert not check.greedy_consistent
     assert check.accepting == {0.0: 0.0, 0.001: 1.0, 0.01: 1.0}
     assert check.tolerance == 0.001  # the smallest that plays as well as the best
+    assert check.summary().startswith("the greedy strategy accepted 0.000 of 256 simulated plays")
+    assert "tolerance 0.01 1.000; the run ends with tolerance 0.001 (" in check.summary()
     assert certified_probability(product, learner.strategy(env))[product.start] == 0.0
     chosen = learner.strategy(env, check.tolerance)
     assert certified_probability(product, chosen)[product.start] == pytest.approx(1.0)

@@ -66,6 +66,17 @@ class FinalCheck:
     tolerance: float = 0.0
     seconds: float = 0.0
 
+    def summary(self) -> str:
+        """One line for the train log."""
+        line = (f"the greedy strategy accepted {self.accepting[0.0]:.3f} of {self.plays} "
+                f"simulated plays from the start (its value there {self.value_at_start:.4f})")
+        if not self.greedy_consistent:
+            line += "; mixed: " + ", ".join(f"tolerance {tau:g} {share:.3f}" for tau, share
+                                            in self.accepting.items() if tau > 0)
+            line += (f"; the run ends with tolerance {self.tolerance:g}" if self.tolerance > 0
+                     else "; the greedy strategy stays")
+        return line + f" ({self.seconds:.1f} s)"
+
     def as_dict(self) -> dict:
         return {"value_at_start": self.value_at_start, "plays": self.plays,
                 "burn_in": self.burn_in, "window": self.window,
