@@ -14,14 +14,14 @@ the candidate strategy (the environment its greedy action, the learner's model o
 A play counts as accepting when, after ``burn_in`` steps, its next ``window`` steps earn a reward
 (a B visit) and take no step discounted by ``γ_C`` (a C visit or an ε-switch's dummy): the play
 has settled in a part of the game where one Rabin pair holds. The greedy strategy is kept unless
-its accepting share is clearly (``SAMPLING_ERRORS`` standard errors) below half of its own value
-at the start (the learned discounted value, which approaches the satisfaction probability as the
-discounts approach 1). A strategy certified ``p`` satisfies the formula with probability at least
-``p`` against any environment strategy, the simulated one included, so a greedy strategy
-certified at the optimum is replaced only where its learned value at the start exceeds about
-twice the optimum, or where the window misreads its plays. Then the candidate with the largest
-accepting share ends the run (the smallest tolerance within sampling error of it; the greedy one
-if none does clearly better).
+its accepting share is clearly (``SAMPLING_ERRORS`` standard errors) below half
+(``VALUE_SHARE``) of its own value at the start (the learned discounted value, which approaches
+the satisfaction probability as the discounts approach 1). A strategy certified ``p`` satisfies
+the formula with probability at least ``p`` against any environment strategy, the simulated one
+included, so a greedy strategy certified at the optimum is replaced only where its learned value
+at the start exceeds about twice the optimum, or where the window misreads its plays. Then the
+candidate with the largest accepting share ends the run (the smallest tolerance within sampling
+error of it; the greedy one if none does clearly better).
 
 Limits: the environment plays the learner's greedy strategy, not the worst case against the
 mixed one, so a mixed strategy can simulate better than it certifies; plays start at the start
@@ -41,6 +41,11 @@ from deepcsrl.envs import BatchedProductEnv
 
 SAMPLING_ERRORS = 3.0
 """How many standard errors of a share a difference must exceed to count as clear."""
+
+VALUE_SHARE = 0.5
+"""The greedy strategy is checked further where it accepts clearly less than this share of its
+learned value at the start: room for values learned up to ~2x too high (patrol's deep values
+were up to 4% high, robust's and adversary's below the exact ones)."""
 
 
 @dataclass
@@ -151,7 +156,7 @@ def _check(learner, env, product, tolerances, plays, burn_in, window, seed) -> F
     shares = accepting_shares(product, pure, plays, burn_in, window, env.device, seed)
     check.accepting[0.0] = shares[0]
     if not math.isfinite(value) or (
-            shares[0] + SAMPLING_ERRORS * standard_error(shares[0], plays) >= 0.5 * value):
+            shares[0] + SAMPLING_ERRORS * standard_error(shares[0], plays) >= VALUE_SHARE * value):
         return check
     check.greedy_consistent = False
     taus = sorted(float(t) for t in tolerances)
