@@ -13,7 +13,7 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["+exp=robust", "agent=tabular", "agent.total_steps=120000", "agent.num_envs=256",
         "train.log_every=10", "train.eval_every=50000", "seed=3", "train.final_check=false"]
-"""A finished tabular run in ~8 s. Without the final strategy's simulated check (1.5-3 s a run,
+"""A finished tabular run in ~8 s. Without the final strategy's simulated check (~3 s a run,
 tests/test_final_check.py), which the results test below runs as the default does."""
 TINY_DEEP = ["+exp=adversary", "agent.total_steps=40000", "agent.num_envs=64", "agent.n_step=4",
              "agent.hidden=32", "agent.batch_size=256", "agent.learning_starts=2000",
