@@ -108,7 +108,7 @@ def test_no_switch_without_a_clearly_better_candidate(stay, value):
     env = BatchedProductEnv(product, 8)
     go = 0.5 if stay == 0.9 else 0.0
     learner = learner_preferring(product, stay=stay, go=go)
-    learner.q[product.start + 1:] = value  # the rest of the game as valuable as home
+    learner.q[torch.arange(len(learner.q)) != product.start] = value  # the rest as home
     check = check_final_strategy(learner, env, product, [0.001, 0.01], plays=256, burn_in=50,
                                  window=50)
     assert check.tolerance == 0.0
