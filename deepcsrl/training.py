@@ -39,7 +39,6 @@ from omegaconf import DictConfig, OmegaConf
 
 from deepcsrl.experiment import configured_discounts_check
 from deepcsrl.io import finite_or_none, save_array, write_atomic, write_json
-from deepcsrl.learn.final_check import check_final_strategy
 from deepcsrl.processes import starting_worker
 from deepcsrl.run.checkpoints import (
     CHECKPOINT_VERSION,
@@ -49,7 +48,7 @@ from deepcsrl.run.checkpoints import (
     run_identity,
     write_checkpoint,
 )
-from deepcsrl.run.config import build_run
+from deepcsrl.run.config import build_run, configured_final_check
 from deepcsrl.run.evaluation import BackgroundCertifier, Evaluator, Record
 from deepcsrl.run.figures import RunFigures
 from deepcsrl.run.progress import Progress
@@ -214,10 +213,8 @@ def _train(cfg: DictConfig, out_dir: Path) -> dict:
     seconds = learning_seconds + time.perf_counter() - learning_started
     final_check = None
     if cfg.train.final_check and evaluator.tolerance == 0:  # model-free: the simulator's plays
-        final_check = check_final_strategy(
-            learner, env, product, cfg.train.final_check_tolerances,
-            plays=int(cfg.train.final_check_plays), burn_in=run.config.episode_length,
-            window=run.config.episode_length, seed=int(cfg.seed))
+        final_check = configured_final_check(cfg, learner, env, product,
+                                             run.config.episode_length)
         log.info("final check: %s", final_check.summary())
         evaluator.tolerance = final_check.tolerance
     final = evaluator(learner, env)  # the final strategy counts: certified here, now

@@ -72,7 +72,6 @@ from deepcsrl.exact.discounted import value_iteration
 from deepcsrl.experiment import build_setup, evaluated_states, grid_mean, grid_table
 from deepcsrl.games import CONTROLLER
 from deepcsrl.learn.deep import n_step_transitions
-from deepcsrl.learn.final_check import check_final_strategy
 from deepcsrl.learn.networks import (
     QNetwork,
     one_hot_game_features,
@@ -86,7 +85,12 @@ from deepcsrl.learn.rollout import (
     learning_discounts,
 )
 from deepcsrl.product import build_product
-from deepcsrl.run.config import agent_config, network_features, new_learner
+from deepcsrl.run.config import (
+    agent_config,
+    configured_final_check,
+    network_features,
+    new_learner,
+)
 
 
 def _greedy(product, q: torch.Tensor, tie_break: str) -> np.ndarray:
@@ -309,10 +313,7 @@ def check(run_dir: Path, checkpoint: str, extra: list[str]) -> None:
     """The final check (``train.final_check``) on a run's checkpoint, as the run's end does it,
     and each simulated strategy's certified probability at the start beside its share."""
     cfg, setup, product, config, env, learner = load_run(run_dir, checkpoint, extra)
-    found = check_final_strategy(learner, env, product, cfg.train.final_check_tolerances,
-                                 plays=int(cfg.train.final_check_plays),
-                                 burn_in=config.episode_length, window=config.episode_length,
-                                 seed=int(cfg.seed))
+    found = configured_final_check(cfg, learner, env, product, config.episode_length)
     print(f"{run_dir / checkpoint} at {learner.env_steps:,} env steps: value at the start "
           f"{found.value_at_start:.4f}, {found.plays} plays of {found.burn_in} + {found.window} "
           f"steps ({found.seconds:.1f} s)")

@@ -120,14 +120,14 @@ def test_the_train_command_records_the_check_and_ends_with_the_chosen_strategy(t
                                                                               monkeypatch):
     chosen = {}
 
-    def switching(learner, env, product, tolerances, **kwargs):
-        check = FinalCheck(0.5, kwargs["plays"], kwargs["burn_in"], kwargs["window"],
+    def switching(cfg, learner, env, product, episode_length):
+        check = FinalCheck(0.5, cfg.train.final_check_plays, episode_length, episode_length,
                            {0.0: 0.0, 0.05: 0.9}, greedy_consistent=False, tolerance=0.05)
         chosen["mixed"] = learner.strategy(env, 0.05)
-        chosen["tolerances"] = list(tolerances)
+        chosen["tolerances"] = list(cfg.train.final_check_tolerances)
         return check
 
-    monkeypatch.setattr(training, "check_final_strategy", switching)
+    monkeypatch.setattr(training, "configured_final_check", switching)
     result = training.train(compose([*TINY, "train.final_check=true", "train.final_check_plays=64",
                                      "train.final_check_tolerances=[0.05]"]), tmp_path)
     saved = json.loads((tmp_path / "train_result.json").read_text())
@@ -146,7 +146,7 @@ def test_off_or_with_a_tolerance_the_check_does_not_run(tmp_path, monkeypatch):
     def refuse(*args, **kwargs):
         raise AssertionError("the final check ran")
 
-    monkeypatch.setattr(training, "check_final_strategy", refuse)
+    monkeypatch.setattr(training, "configured_final_check", refuse)
     result = training.train(compose([*TINY, "train.final_check=false"]), tmp_path / "off")
     assert result["strategy"]["final_check"] is None
     result = training.train(compose([*TINY, "train.final_check=true", "train.tolerance=0.01"]),

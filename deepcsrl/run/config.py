@@ -16,6 +16,7 @@ from deepcsrl.exact import OptimumBounds
 from deepcsrl.experiment import ConfigError, Setup, build_setup, evaluated_states, optimum
 from deepcsrl.learn import Learner
 from deepcsrl.learn.deep import DeepConfig, DeepLearner
+from deepcsrl.learn.final_check import FinalCheck, check_final_strategy
 from deepcsrl.learn.networks import (
     grid_game_features,
     one_hot_game_features,
@@ -179,3 +180,13 @@ def build_run(cfg: DictConfig, out_dir: Path) -> Run:
         env.generator.set_state(saved["generator"])
         log.info("resumed from %s at %d env steps", out_dir / "checkpoint.pt", learner.env_steps)
     return Run(config, setup, product, bounds, env, learner, saved)
+
+
+def configured_final_check(cfg: DictConfig, learner, env: BatchedProductEnv, product,
+                           episode_length: int) -> FinalCheck:
+    """:func:`~deepcsrl.learn.final_check.check_final_strategy` with the train command's options
+    (``train.final_check_tolerances``, ``train.final_check_plays``, the seed) and plays of
+    ``episode_length`` steps of burn-in, then as many of window: what a run's end computes."""
+    return check_final_strategy(learner, env, product, cfg.train.final_check_tolerances,
+                                plays=int(cfg.train.final_check_plays), burn_in=episode_length,
+                                window=episode_length, seed=int(cfg.seed))
