@@ -317,12 +317,14 @@ def check(run_dir: Path, checkpoint: str, extra: list[str]) -> None:
     print(f"{run_dir / checkpoint} at {learner.env_steps:,} env steps: value at the start "
           f"{found.value_at_start:.4f}, {found.plays} plays of {found.burn_in} + {found.window} "
           f"steps ({found.seconds:.1f} s)")
+    sources = evaluated_states(setup.grid, product)  # the start and the grid's cells
     for tau, share in found.accepting.items():
         strategy = learner.strategy(env, tau) if tau > 0 else learner.strategy(env)
-        certified = certified_probability(product, strategy, sources=np.array([product.start]),
-                                          backend=cfg.exact.backend)[product.start]
+        certified = certified_probability(product, strategy, sources=sources,
+                                          backend=cfg.exact.backend)
         name = "greedy" if tau == 0 else f"tolerance {tau:g}"
-        print(f"  {name}: accepting share {share:.4f}, certified {certified:.4f}"
+        print(f"  {name}: accepting share {share:.4f}, certified {certified[product.start]:.4f}"
+              f" (grid mean {grid_mean(grid_table(setup.grid, product, certified)):.4f})"
               + ("  <- the run's strategy" if tau == found.tolerance else ""))
 
 
