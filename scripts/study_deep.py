@@ -10,6 +10,8 @@ only; no learner reads the model):
     python scripts/study_deep.py noise --exp adversary    # how precise Q must be to certify
     python scripts/study_deep.py critical --run DIR       # which wrong actions of a run cost it
     python scripts/study_deep.py check --run DIR          # the final check, candidates certified
+    python scripts/study_deep.py environment --run DIR    # how close the learned environment is
+                                                          # to the worst case
     python scripts/study_deep.py dead --exp adversary     # steps spent in dead states
 
 ``fit``: how well the experiment's network (its ``agent.encoding``, ``hidden``, ``layers``;
@@ -46,6 +48,13 @@ giving up: at N = 10 each such certification first waits for Storm's 3 s limit).
 ``check``: the final check (``train.final_check``, :mod:`deepcsrl.learn.final_check`) on a
 run's checkpoint as the run's end does it (the same seed: the same shares), and each simulated
 strategy's certified probability at the start beside its accepting share.
+``environment``: a run's learned environment strategy (the environment's greedy actions) against
+the worst case its values assume: the controller's best response to it (exact, at the start)
+beside the optimum and what the run's controller strategy certifies, and the environment
+states (reachable from the start and the grid's cells) whose greedy action is not optimal in
+the exact discounted game. A learned environment far weaker than the worst case overrates the
+controller's values and trains it against the wrong opponent (the final check's simulation
+plays it too).
 ``dead``: the share of env steps spent in dead states (:meth:`~deepcsrl.logic.RabinAutomaton.
 dead_states`: worth 0 whatever is played) by the exact optimal strategy of both players played
 ε-greedily from random starts (4,096 plays, 1,000-step episodes, the last 2,000 of 3,000 steps),
@@ -65,12 +74,12 @@ from omegaconf import OmegaConf
 from deepcsrl.configs import compose
 from deepcsrl.envs import BatchedProductEnv
 from deepcsrl.envs.batched import tie_rank_table
-from deepcsrl.exact import certified_probability, solve_discounted
+from deepcsrl.exact import best_response_probability, certified_probability, solve_discounted
 from deepcsrl.exact import q_values as exact_q_values
-from deepcsrl.exact.diagnose import minimal_corrections
+from deepcsrl.exact.diagnose import diagnose_strategy, minimal_corrections
 from deepcsrl.exact.discounted import value_iteration
-from deepcsrl.experiment import build_setup, evaluated_states, grid_mean, grid_table
-from deepcsrl.games import CONTROLLER
+from deepcsrl.experiment import build_setup, evaluated_states, grid_mean, grid_table, optimum
+from deepcsrl.games import CONTROLLER, ENVIRONMENT
 from deepcsrl.learn.deep import n_step_transitions
 from deepcsrl.learn.networks import (
     QNetwork,
@@ -328,6 +337,29 @@ def check(run_dir: Path, checkpoint: str, extra: list[str]) -> None:
               + ("  <- the run's strategy" if tau == found.tolerance else ""))
 
 
+def environment(run_dir: Path, checkpoint: str, extra: list[str]) -> None:
+    """How close a run's learned environment strategy is to the worst case (module docstring)."""
+    cfg, setup, product, config, env, learner = load_run(run_dir, checkpoint, extra)
+    strategy = learner.strategy(env)  # [P]: both players' greedy actions
+    start = product.start
+    sources = evaluated_states(setup.grid, product)
+    response = best_response_probability(product, strategy, cfg.exact.backend)[start]
+    certified = certified_probability(product, strategy, sources=np.array([start]),
+                                      backend=cfg.exact.backend)[start]
+    bounds = optimum(cfg, setup)
+    exact_q = exact_q_values(product, solve_discounted(product).values)
+    value = float(learner.q_values(torch.tensor([start]))[0][env.action_mask[start]].max())
+    print(f"{run_dir / checkpoint} at {learner.env_steps:,} env steps, at the start: optimum "
+          f"{bounds.at(start)[0]:.4f}; against the learned environment the controller can reach "
+          f"{response:.4f}; the greedy controller strategy certifies {certified:.4f} (learned "
+          f"value {value:.4f})")
+    for player, name in ((ENVIRONMENT, "environment"), (CONTROLLER, "controller")):
+        found = diagnose_strategy(product, strategy, exact_q, starts=sources, player=player)
+        print(f"  {name}: {found.wrong_states} of {found.reachable_states} reachable states "
+              f"play a non-optimal action (exact discounted game), the largest loss "
+              f"{found.worst_gap:.4g}")
+
+
 def critical(run_dir: Path, checkpoint: str, target: str, extra: list[str]) -> None:
     cfg, setup, product, config, env, learner = load_run(run_dir, checkpoint, extra)
     strategy = learner.strategy(env)
@@ -376,10 +408,11 @@ def critical(run_dir: Path, checkpoint: str, target: str, extra: list[str]) -> N
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("study", choices=("fit", "sweeps", "curriculum", "horizons", "nstep",
-                                          "expected", "noise", "critical", "check", "dead"))
-    parser.add_argument("--run", type=Path, help="critical, check: a train run's dir")
+                                          "expected", "noise", "critical", "check",
+                                          "environment", "dead"))
+    parser.add_argument("--run", type=Path, help="critical, check, environment: a train run's dir")
     parser.add_argument("--checkpoint", default="checkpoint.pt",
-                        help="critical, check: its file")
+                        help="critical, check, environment: its file")
     parser.add_argument("--target", choices=("start", "grid"), default="start",
                         help="critical: what the corrections must reach, the optimum at the "
                              "start or the grid mean with every wrong state corrected")
@@ -403,10 +436,12 @@ def main() -> None:
                         help="Hydra overrides, e.g. discounts.gamma_b=0.995")
     args = parser.parse_intermixed_args()  # overrides before or after options
     torch.set_num_threads(1)
-    if args.study in ("critical", "check") and args.run is None:
+    if args.study in ("critical", "check", "environment") and args.run is None:
         parser.error(f"{args.study} needs --run DIR")
     if args.study == "check":
         return check(args.run, args.checkpoint, args.overrides)
+    if args.study == "environment":
+        return environment(args.run, args.checkpoint, args.overrides)
     if args.study == "critical":
         return critical(args.run, args.checkpoint, args.target, args.overrides)
     cfg = compose([f"+exp={args.exp}", *args.overrides])

@@ -12,7 +12,7 @@ from deepcsrl.exact.certify import fix_strategy
 from deepcsrl.exact.diagnose import diagnose_strategy, minimal_corrections
 from deepcsrl.exact.mdp import MDP, reachable_from
 from deepcsrl.experiment import build_setup, optimum
-from deepcsrl.games.game import CONTROLLER
+from deepcsrl.games.game import CONTROLLER, ENVIRONMENT
 from deepcsrl.run.evaluation import Evaluator, Record, Snapshot
 
 
@@ -63,6 +63,28 @@ def test_a_wrong_action_off_the_start_plays_counts_only_for_the_grid(adversary):
     record = Record()
     record.add(result)
     assert record.history[0]["grid_wrong_states"] == 1 and record.history[0]["wrong_states"] == 0
+
+
+def test_the_environments_half_is_diagnosed_against_its_own_best_the_smallest(adversary):
+    evaluator, best = adversary
+    product, exact_q = evaluator.product, evaluator.exact_q
+    environment = np.flatnonzero((product.owner == ENVIRONMENT) & ~product.is_dummy)
+    exact = best.copy()  # the fixture's argmax is the environment's worst action
+    exact[environment] = np.where(np.isnan(exact_q), np.inf, exact_q)[environment].argmin(axis=1)
+    assert diagnose_strategy(product, exact, exact_q, player=ENVIRONMENT).wrong_states == 0
+    mask = fix_strategy(product, exact, ENVIRONMENT)
+    seen = reachable_from(MDP(product.successors, product.probabilities, mask),
+                          np.eye(1, product.num_states, product.start, dtype=bool)[0])
+    spread = np.nanmax(exact_q, axis=1) - np.nanmin(exact_q, axis=1)  # [P]
+    state = next(e for e in environment if seen[e] and spread[e] > 1e-3)
+    wrong = exact.copy()
+    wrong[state] = best[state]
+    found = diagnose_strategy(product, wrong, exact_q, player=ENVIRONMENT)
+    assert found.wrong_states == 1 and found.worst_gap == pytest.approx(spread[state])
+    assert found.reachable_states > 0
+    # the controller's diagnosis does not look at the environment's actions
+    assert (diagnose_strategy(product, wrong, exact_q).wrong_states
+            == diagnose_strategy(product, exact, exact_q).wrong_states == 0)
 
 
 def test_minimal_corrections_keeps_exactly_what_is_needed_in_few_calls():

@@ -1,4 +1,4 @@
-"""Diagnosis of a learned strategy against the exact discounted game: where, among the controller
+"""Diagnosis of a learned strategy against the exact discounted game: where, among one player's
 states a play can reach, the strategy's action is not optimal, and by how much. For users and
 tests; learners never see it."""
 
@@ -17,9 +17,10 @@ from deepcsrl.product import ProductGame
 
 @dataclass(frozen=True)
 class StrategyDiagnosis:
-    """``wrong_states``: reachable controller states whose action is not optimal in the discounted
-    game; ``worst_gap``: the largest ``V*(x) − Q*(x, a)`` among them (unscaled, 0 if none);
-    ``reachable_states``: how many controller states were looked at."""
+    """``wrong_states``: the player's reachable states whose action is not optimal in the
+    discounted game; ``worst_gap``: the largest ``|V*(x) − Q*(x, a)|`` among them (unscaled, 0 if
+    none: what the action loses the player); ``reachable_states``: how many states were looked
+    at."""
 
     wrong_states: int
     worst_gap: float
@@ -27,20 +28,23 @@ class StrategyDiagnosis:
 
 
 def diagnose_strategy(product: ProductGame, strategy: np.ndarray, exact_q: np.ndarray,
-                      starts: np.ndarray | None = None, tolerance: float = 1e-12
-                      ) -> StrategyDiagnosis:
-    """Compare a pure controller strategy ``int [P]`` with the exact discounted Q-values
-    ``float [P, A*]`` (nan where unavailable, e.g. :func:`deepcsrl.exact.q_values`) on the
-    controller states reachable from ``starts`` (``int`` indices; default the start state) when
-    the controller plays ``strategy`` and the environment plays anything."""
+                      starts: np.ndarray | None = None, tolerance: float = 1e-12,
+                      player: int = CONTROLLER) -> StrategyDiagnosis:
+    """Compare ``player``'s half of a pure strategy ``int [P]`` with the exact discounted
+    Q-values ``float [P, A*]`` (nan where unavailable, e.g. :func:`deepcsrl.exact.q_values`) on
+    that player's states reachable from ``starts`` (``int`` indices; default the start state)
+    when it plays ``strategy`` and the other player plays anything. The controller maximises,
+    the environment minimises (``player=ENVIRONMENT``: how far a learned environment is from the
+    worst case, which its values assume)."""
     starts = np.array([product.start]) if starts is None else np.asarray(starts)
     sources = np.zeros(product.num_states, dtype=bool)
     sources[starts] = True
-    mask = fix_strategy(product, strategy, CONTROLLER)
+    mask = fix_strategy(product, strategy, player)
     seen = reachable_from(MDP(product.successors, product.probabilities, mask), sources)
-    looked = np.flatnonzero(seen & (product.owner == CONTROLLER) & ~product.is_dummy)
-    best = np.nanmax(exact_q[looked], axis=1)
-    gap = best - exact_q[looked, strategy[looked]]
+    looked = np.flatnonzero(seen & (product.owner == player) & ~product.is_dummy)
+    sign = 1.0 if player == CONTROLLER else -1.0  # the environment's best is the smallest
+    best = sign * np.nanmax(sign * exact_q[looked], axis=1)
+    gap = sign * (best - exact_q[looked, strategy[looked]])
     wrong = gap > tolerance * np.maximum(np.abs(best), 1.0)
     return StrategyDiagnosis(int(wrong.sum()), float(gap[wrong].max(initial=0.0)), len(looked))
 
