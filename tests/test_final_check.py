@@ -75,6 +75,32 @@ def test_simulated_shares_agree_with_the_certified_probabilities():
     assert shares == pytest.approx([0.0, 1.0, 1.0])  # 2^-50: no mixed play waits 50 steps
 
 
+def test_a_play_satisfying_another_copys_pair_accepts_though_it_earns_no_reward():
+    """Two pairs, ``(GF a & GF b) | (GF c & FG !a)``: from home the controller goes to a, b or
+    c, and the environment sends it back. Going to c every time satisfies the second pair; in
+    the start's copy (the first pair's) it earns no reward, yet it satisfies the formula."""
+    to_a, to_b, to_c = 0, 1, 2
+    transitions = {(0, to_a): {1: 1.0}, (0, to_b): {2: 1.0}, (0, to_c): {3: 1.0},
+                   (1, 0): {0: 1.0}, (2, 0): {0: 1.0}, (3, 0): {0: 1.0}}
+    game = game_from_transitions(["a", "b", "c"], [CONTROLLER, *[ENVIRONMENT] * 3], transitions,
+                                 [[], ["a"], ["b"], ["c"]], start=0)
+    product = build_product(game, translate("(GF a & GF b) | (GF c & FG !a)"),
+                            Discounts(0.9, 0.99, 0.9999))
+    assert product.fin.shape[1] == 2
+    P, A = product.action_mask.shape
+    strategies = np.zeros((2, P, A))
+    strategies[:, :, 0] = 1.0  # environment states and dummies: their only action
+    home = (product.game_state == 0) & ~product.is_dummy
+    strategies[0, home] = np.eye(A)[to_c]  # never switching copies
+    strategies[1, home] = np.eye(A)[to_a]  # GF a alone satisfies neither pair
+    certified = [certified_probability(product, s)[product.start] for s in strategies]
+    assert certified == pytest.approx([1.0, 0.0])
+    visited = np.flatnonzero((product.copy == product.copy[product.start]) & ~product.is_dummy)
+    assert not product.in_b[visited[product.game_state[visited] == 3]].any()  # c earns nothing
+    shares = accepting_shares(product, torch.tensor(strategies), plays=64, burn_in=20, window=20)
+    assert shares == pytest.approx([1.0, 0.0])
+
+
 def test_a_greedy_stall_its_values_contradict_is_replaced_by_the_mixed_strategy():
     product = stall_game()
     env = BatchedProductEnv(product, 8)

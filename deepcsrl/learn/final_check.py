@@ -11,22 +11,27 @@ although its values promise ~0.84. Mixing the near-tied moves uniformly (Mungoje
 own simulator (:class:`~deepcsrl.envs.BatchedProductEnv`) from the start, both players following
 the candidate strategy (the environment its greedy action, the learner's model of the worst case).
 
-A play counts as accepting when, after ``burn_in`` steps, its next ``window`` steps earn a reward
-(a B visit) and take no step discounted by ``γ_C`` (a C visit or an ε-switch's dummy): the play
-has settled in a part of the game where one Rabin pair holds. The greedy strategy is kept unless
-its accepting share is clearly (``SAMPLING_ERRORS`` standard errors) below half
-(``VALUE_SHARE``) of its own value at the start (the learned discounted value, which approaches
-the satisfaction probability as the discounts approach 1). A strategy certified ``p`` satisfies
-the formula with probability at least ``p`` against any environment strategy, the simulated one
-included, so a greedy strategy certified at the optimum is replaced only where its learned value
-at the start exceeds about twice the optimum, or where the window misreads its plays. Then the
-candidate with the largest accepting share ends the run (the smallest tolerance within sampling
-error of it; the greedy one if none does clearly better).
+A play counts as accepting when, after ``burn_in`` steps, its next ``window`` steps visit, for some
+Rabin pair i, a state marked ``Inf(i)`` and none marked ``Fin(i)`` (the automaton's marks of the
+states' edges, ``ProductGame.inf`` / ``fin``: known to the learner, as the automaton is): the
+play has settled in a part of the game where pair i holds. Not the k-copy game's reward: it
+counts only the pair of the play's current copy, and a play that satisfies another copy's pair
+without switching earns nothing although it satisfies the formula (a two-pair game where the
+greedy strategy certified 1.0 earned no reward in 5,000 steps, session 36).
+
+The greedy strategy is kept unless its accepting share is clearly (``SAMPLING_ERRORS`` standard
+errors) below half (``VALUE_SHARE``) of its own value at the start (the learned discounted
+value, which approaches the satisfaction probability as the discounts approach 1). A strategy
+certified ``p`` satisfies the formula with probability at least ``p`` against any environment
+strategy, the simulated one included, so a greedy strategy certified at the optimum is replaced
+only where its learned value at the start exceeds about twice the optimum, or where the window
+misreads its plays. Then the candidate with the largest accepting share ends the run (the
+smallest tolerance within sampling error of it; the greedy one if none does clearly better).
 
 Limits: the environment plays the learner's greedy strategy, not the worst case against the
 mixed one, so a mixed strategy can simulate better than it certifies; plays start at the start
-state only (the grid's other cells are not simulated); B visits rarer than once per ``window``
-steps read as rejection for every candidate alike.
+state only (the grid's other cells are not simulated); ``Inf`` visits rarer than once per
+``window`` steps read as rejection for every candidate alike.
 """
 
 from __future__ import annotations
@@ -101,8 +106,8 @@ def accepting_shares(product, strategies: torch.Tensor, plays: int, burn_in: int
                      device: str | torch.device = "cpu", seed: int = 0) -> list[float]:
     """For each strategy, the share of its ``plays`` plays from the start (a fresh
     :class:`~deepcsrl.envs.BatchedProductEnv` of ``product``, all strategies' plays stepped
-    at once) that earn a reward and take no ``γ_C``-discounted step in the ``window`` steps after
-    ``burn_in``, every state's action drawn from the strategy.
+    at once) that, in the ``window`` steps after ``burn_in``, visit for some Rabin pair i a state
+    marked ``Inf(i)`` and none marked ``Fin(i)``, every state's action drawn from the strategy.
 
     Args:
         strategies: ``float [C, P, A*]``, each a distribution over every state's available
@@ -113,24 +118,25 @@ def accepting_shares(product, strategies: torch.Tensor, plays: int, burn_in: int
     count, num_states, num_actions = strategies.shape
     env = BatchedProductEnv(product, plays * count, burn_in + window + 1, random_start=False,
                             device=device, seed=seed)
-    gamma_c = float(product.discounts.gamma_c)  # a step discounted by at most it visits C
+    fin = torch.tensor(product.fin, device=env.device)  # bool [P, k] (False at dummies)
+    inf = torch.tensor(product.inf, device=env.device)
     generator = torch.Generator(device=env.device).manual_seed(seed)
     cumulative = strategies.to(env.device).cumsum(dim=2).reshape(count * num_states, num_actions)
     offset = torch.arange(count, device=env.device).repeat_interleave(plays) * num_states
     state = env.reset()
-    rewarded = torch.zeros(env.num_envs, dtype=torch.bool, device=env.device)
-    rejected = torch.zeros_like(rewarded)
+    seen_inf = torch.zeros(env.num_envs, fin.shape[1], dtype=torch.bool, device=env.device)
+    seen_fin = torch.zeros_like(seen_inf)  # [C * plays, k]
     for t in range(burn_in + window):
         u = torch.rand(env.num_envs, 1, generator=generator, device=env.device,
                        dtype=cumulative.dtype)
         rows = cumulative.index_select(0, offset + state)  # [C * plays, A*]
         action = torch.searchsorted(rows, u, right=True)[:, 0].clamp(max=num_actions - 1)
         step = env.step(action, check=False)  # (the clamp: round-off past the last action)
-        if t >= burn_in:
-            rewarded |= step.reward > 0
-            rejected |= step.discount <= gamma_c
         state = step.state
-    accepted = (rewarded & ~rejected).reshape(count, plays).double().mean(dim=1)
+        if t >= burn_in:
+            seen_inf |= inf.index_select(0, state)
+            seen_fin |= fin.index_select(0, state)
+    accepted = (seen_inf & ~seen_fin).any(dim=1).reshape(count, plays).double().mean(dim=1)
     return [float(share) for share in accepted]
 
 
