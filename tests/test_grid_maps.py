@@ -112,6 +112,7 @@ def test_a_users_map_takes_either_dynamics_from_the_default_game_config(tmp_path
      1.0),
     ("hide", ["+exp=adversary", "game.start=[0,1]", "game.adversary_start=[4,4]"], 0.2),
     ("detour", ["game.start=[2,0]", 'spec.formula="GF a & GF b & G !t"'], 1.0),
+    ("rooms", ["game.start=[2,2]", 'spec.formula="(GF a & GF b) | (GF c & FG !a)"'], 1.0),
     ("chase", ["+exp=adversary", "game.start=[0,0]", "game.adversary_start=[3,2]",
                'spec.formula="!a U (g & (!a U h))"'], 0.0727091441)])
 def test_the_example_maps_give_the_optima_the_readme_reports(name, overrides, optimum):
