@@ -142,6 +142,25 @@ def test_no_switch_without_a_clearly_better_candidate(stay, value):
     assert check.greedy_consistent == (stay != 0.9)
 
 
+def test_no_switch_to_a_candidate_that_also_plays_far_below_the_values():
+    """From home, ``go`` reaches a p-loop w.p. 0.05 and a trap otherwise, ``stay`` loops: the
+    mixed strategy accepts ~0.05, clearly more than the greedy stall's 0, but far below the
+    value 0.9 the learner claims, so the greedy strategy stays."""
+    home, good, trap = 0, 1, 2
+    transitions = {(home, STAY): {home: 1.0}, (home, GO): {good: 0.05, trap: 0.95},
+                   (good, 0): {good: 1.0}, (trap, 0): {trap: 1.0}}
+    game = game_from_transitions(["p"], [CONTROLLER, ENVIRONMENT, ENVIRONMENT], transitions,
+                                 [[], ["p"], []], start=home)
+    product = build_product(game, translate("GF p"), Discounts(0.9, 0.99, 0.9999))
+    env = BatchedProductEnv(product, 8)
+    learner = learner_preferring(product, stay=0.9, go=0.8999)
+    check = check_final_strategy(learner, env, product, [0.01], plays=1024, burn_in=50,
+                                 window=50)
+    assert not check.greedy_consistent and check.accepting[0.0] == 0.0
+    assert 0.02 < check.accepting[0.01] < 0.1  # clearly better than 0, far below 0.45
+    assert check.tolerance == 0.0
+
+
 def test_the_train_command_records_the_check_and_ends_with_the_chosen_strategy(tmp_path,
                                                                               monkeypatch):
     chosen = {}

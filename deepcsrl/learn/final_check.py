@@ -26,7 +26,12 @@ certified ``p`` satisfies the formula with probability at least ``p`` against an
 strategy, the simulated one included, so a greedy strategy certified at the optimum is replaced
 only where its learned value at the start exceeds about twice the optimum, or where the window
 misreads its plays. Then the candidate with the largest accepting share ends the run (the
-smallest tolerance within sampling error of it; the greedy one if none does clearly better).
+smallest tolerance within sampling error of it) if it beats the greedy one clearly and itself
+accepts at least half the value at the start (within sampling error); otherwise the greedy one
+stays. The second condition: a candidate that also plays far below the values is no better
+founded, and against a weak learned environment it can simulate better than it certifies (deep
+on ``examples/chase.yaml``, stopped at 3.4·10⁷ steps: value 0.17, greedy accepted 0.018,
+τ = 5·10⁻² 0.052 and certified 0.0042 where the greedy strategy certified ~0.018, session 36).
 
 Limits: the environment plays the learner's greedy strategy, not the worst case against the
 mixed one, so a mixed strategy can simulate better than it certifies; plays start at the start
@@ -40,6 +45,7 @@ import math
 import time
 from dataclasses import dataclass, field
 
+import numpy as np
 import torch
 
 from deepcsrl.envs import BatchedProductEnv
@@ -120,7 +126,11 @@ def accepting_shares(product, strategies: torch.Tensor, plays: int, burn_in: int
                             device=device, seed=seed)
     fin = torch.tensor(product.fin, device=env.device)  # bool [P, k] (False at dummies)
     inf = torch.tensor(product.inf, device=env.device)
-    generator = torch.Generator(device=env.device).manual_seed(seed)
+    # the strategies' draws from a stream of their own: seeded like the env's, the same numbers
+    # would pick an action and then its successor (session 36: a 50/50 stay/go strategy whose
+    # go reaches the goal w.p. 0.05 never reached it, as every go had drawn u >= 0.5)
+    strategy_seed = int(np.random.SeedSequence([seed, 1]).generate_state(1)[0])
+    generator = torch.Generator(device=env.device).manual_seed(strategy_seed)
     cumulative = strategies.to(env.device).cumsum(dim=2).reshape(count * num_states, num_actions)
     offset = torch.arange(count, device=env.device).repeat_interleave(plays) * num_states
     state = env.reset()
@@ -174,6 +184,9 @@ def _check(learner, env, product, tolerances, plays, burn_in, window, seed) -> F
                                                       env.device, seed + 1)))
     best = max(check.accepting.values())
     margin = SAMPLING_ERRORS * standard_error(best, plays)
-    if best - shares[0] > margin:  # the smallest tolerance within sampling error of the best
+    # a candidate that also plays far below the values is no better founded than the greedy one
+    # (against a weak learned environment it can simulate better and certify worse)
+    confirmed = best + margin >= VALUE_SHARE * value
+    if best - shares[0] > margin and confirmed:  # the smallest tolerance within error of the best
         check.tolerance = min(tau for tau, s in check.accepting.items() if s >= best - margin)
     return check
