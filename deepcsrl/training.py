@@ -34,11 +34,11 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
-import torch
 from omegaconf import DictConfig, OmegaConf
 
 from deepcsrl.experiment import configured_discounts_check
 from deepcsrl.io import finite_or_none, save_array, write_atomic, write_json
+from deepcsrl.learn.rollout import state_value
 from deepcsrl.processes import starting_worker
 from deepcsrl.run.checkpoints import (
     CHECKPOINT_VERSION,
@@ -100,8 +100,7 @@ def _train(cfg: DictConfig, out_dir: Path) -> dict:
     last_checkpoint = time.perf_counter()
 
     def q_start(current) -> float:
-        q = current.q_values(torch.tensor([product.start], device=env.device))[0]
-        return float(q[env.action_mask[product.start]].max())
+        return state_value(current.q_values, env, product.start)
 
     def checkpoint(path: Path, state: dict, pending: list | None = None) -> None:
         """Write ``state`` (:func:`checkpoint_state`) with the train loop's own part;

@@ -47,10 +47,10 @@ Overrides after it apply on top of the run's (``exact.backend=native`` where Sto
 giving up: at N = 10 each such certification first waits for Storm's 3 s limit).
 ``check``: the final check (``train.final_check``, :mod:`deepcsrl.learn.final_check`) on a
 run's checkpoint as the run's end does it (the same seed: the same shares), and each simulated
-strategy's certified probability at the start beside its accepting share.
+strategy's certified probability at the start and grid mean beside its accepting share.
 ``environment``: a run's learned environment strategy (the environment's greedy actions) against
 the worst case its values assume: the controller's best response to it (exact, at the start)
-beside the optimum and what the run's controller strategy certifies, and the environment
+beside the optimum and what its greedy controller strategy certifies, and the environment
 states (reachable from the start and the grid's cells) whose greedy action is not optimal in
 the exact discounted game. A learned environment far weaker than the worst case overrates the
 controller's values and trains it against the wrong opponent (the final check's simulation
@@ -92,6 +92,7 @@ from deepcsrl.learn.rollout import (
     greedy_actions,
     greedy_strategy,
     learning_discounts,
+    state_value,
 )
 from deepcsrl.product import build_product
 from deepcsrl.run.config import (
@@ -320,7 +321,7 @@ def load_run(run_dir: Path, checkpoint: str, extra: list[str]):
 
 def check(run_dir: Path, checkpoint: str, extra: list[str]) -> None:
     """The final check (``train.final_check``) on a run's checkpoint, as the run's end does it,
-    and each simulated strategy's certified probability at the start beside its share."""
+    and each simulated strategy's certified probability (start, grid mean) beside its share."""
     cfg, setup, product, config, env, learner = load_run(run_dir, checkpoint, extra)
     found = configured_final_check(cfg, learner, env, product, config.episode_length)
     print(f"{run_dir / checkpoint} at {learner.env_steps:,} env steps: value at the start "
@@ -348,7 +349,7 @@ def environment(run_dir: Path, checkpoint: str, extra: list[str]) -> None:
                                       backend=cfg.exact.backend)[start]
     bounds = optimum(cfg, setup)
     exact_q = exact_q_values(product, solve_discounted(product).values)
-    value = float(learner.q_values(torch.tensor([start]))[0][env.action_mask[start]].max())
+    value = state_value(learner.q_values, env, start)
     print(f"{run_dir / checkpoint} at {learner.env_steps:,} env steps, at the start: optimum "
           f"{bounds.at(start)[0]:.4f}; against the learned environment the controller can reach "
           f"{response:.4f}; the greedy controller strategy certifies {certified:.4f} (learned "

@@ -49,6 +49,7 @@ import numpy as np
 import torch
 
 from deepcsrl.envs import BatchedProductEnv
+from deepcsrl.learn.rollout import state_value
 
 SAMPLING_ERRORS = 3.0
 """How many standard errors of a share a difference must exceed to count as clear."""
@@ -107,6 +108,12 @@ def standard_error(share: float, plays: int) -> float:
     return math.sqrt(share * (1.0 - share) / plays)
 
 
+def plays_as_valued(share: float, plays: int, value: float) -> bool:
+    """Does an accepting ``share`` of ``plays`` reach ``VALUE_SHARE`` of the learned ``value`` at
+    the start, within ``SAMPLING_ERRORS`` standard errors?"""
+    return share + SAMPLING_ERRORS * standard_error(share, plays) >= VALUE_SHARE * value
+
+
 @torch.no_grad()
 def accepting_shares(product, strategies: torch.Tensor, plays: int, burn_in: int, window: int,
                      device: str | torch.device = "cpu", seed: int = 0) -> list[float]:
@@ -163,16 +170,13 @@ def check_final_strategy(learner, env: BatchedProductEnv, product, tolerances, p
 
 
 def _check(learner, env, product, tolerances, plays, burn_in, window, seed) -> FinalCheck:
-    start = torch.tensor([product.start], device=env.device)
-    q = learner.q_values(start)[0]
-    value = float(q[env.action_mask[product.start]].max())
+    value = state_value(learner.q_values, env, product.start)
     check = FinalCheck(value, plays, burn_in, window)
     greedy = torch.as_tensor(learner.strategy(env), device=env.device)
     pure = torch.nn.functional.one_hot(greedy, env.num_actions).double()[None]  # [1, P, A*]
     shares = accepting_shares(product, pure, plays, burn_in, window, env.device, seed)
     check.accepting[0.0] = shares[0]
-    if not math.isfinite(value) or (
-            shares[0] + SAMPLING_ERRORS * standard_error(shares[0], plays) >= VALUE_SHARE * value):
+    if not math.isfinite(value) or plays_as_valued(shares[0], plays, value):
         return check
     check.greedy_consistent = False
     taus = sorted(float(t) for t in tolerances)
@@ -186,7 +190,7 @@ def _check(learner, env, product, tolerances, plays, burn_in, window, seed) -> F
     margin = SAMPLING_ERRORS * standard_error(best, plays)
     # a candidate that also plays far below the values is no better founded than the greedy one
     # (against a weak learned environment it can simulate better and certify worse)
-    confirmed = best + margin >= VALUE_SHARE * value
-    if best - shares[0] > margin and confirmed:  # the smallest tolerance within error of the best
+    if best - shares[0] > margin and plays_as_valued(best, plays, value):
+        # the smallest tolerance within sampling error of the best
         check.tolerance = min(tau for tau, s in check.accepting.items() if s >= best - margin)
     return check

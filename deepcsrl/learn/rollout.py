@@ -36,6 +36,14 @@ def state_values(q: torch.Tensor, mask: torch.Tensor, owner: torch.Tensor) -> to
     return torch.where(owner == CONTROLLER, v_max, v_min)
 
 
+def state_value(q_values: Callable[[torch.Tensor], torch.Tensor], env: BatchedProductEnv,
+                state: int) -> float:
+    """:func:`state_values` of one product state (e.g. the start), as a float in
+    ``q_values``' units."""
+    index = torch.tensor([state], device=env.device)
+    return float(state_values(q_values(index), env.action_mask[index], env.owner[index])[0])
+
+
 def greedy_strategy(q_values: Callable[[torch.Tensor], torch.Tensor],
                     env: BatchedProductEnv) -> np.ndarray:
     """The greedy strategy of both players on every product state: ``int64 [P]``."""
