@@ -8,6 +8,7 @@ action). Everything is vectorized with numpy and scipy's sparse graph algorithms
 
 from __future__ import annotations
 
+import hashlib
 import logging
 from dataclasses import dataclass
 from functools import cached_property
@@ -412,7 +413,10 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
     strict iteration succeeds. After such a back-off the values are a strategy's, hence never
     above the maximum, but they can be below it by far more than ``coarse_tolerance``: gains
     under it add up along long paths (N = 20, session 11: 3.6e-4 below at 286,856 states after a
-    warm start that backed off). The check below refuses such values.
+    warm start that backed off). The check below refuses such values. A strategy met again is
+    the other sign of round-off (strict improvements never return to one): the iteration then
+    switches only on gains above ``coarse_tolerance`` from there (logged), and a cycle even so
+    raises.
 
     States that reach ``target`` almost surely are found by graph (:func:`almost_surely_reach`)
     and join it before the iteration, as in Storm and PRISM. Without that, regions worth exactly
@@ -454,6 +458,7 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
         strategy = np.where(sure, strategy, _start_from(mdp, target, initial_strategy, strategy))
     values, solved = None, None  # solved: (strategy, values) of the last evaluation that worked
     accurate = False
+    visited = {_fingerprint(strategy)}
     for _ in range(max_iterations):
         try:
             values = evaluate_reachability(mdp, strategy, target, zero, guess=values,
@@ -466,6 +471,7 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
                         "strategy evaluated, switching only on gains above %.0e", failure,
                         tolerance, coarse_tolerance)
             (strategy, values), tolerance = solved, coarse_tolerance
+            visited = {_fingerprint(strategy)}
         q = action_values(mdp, values)
         current = q[np.arange(mdp.num_states), strategy]
         best = row_max(q)
@@ -478,6 +484,8 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
                          "with slow components solved by elimination, switching on gains "
                          "above %.0e", VERIFY_MARGIN, accurate_tolerance)
                 accurate, tolerance = True, min(tolerance, accurate_tolerance)
+                # other evaluations from here: a strategy met again is no cycle yet
+                visited = {_fingerprint(strategy)}
                 continue
             rise = np.where(undecided, best - values, 0.0)
             stopped = (f"policy iteration stopped at values that could not be proven within "
@@ -494,4 +502,20 @@ def max_reachability(mdp: MDP, target: np.ndarray, tolerance: float = 1e-12,
                               f"{FALLBACK_MARGINS[-1]:.0e}; refusing them rather than certify "
                               f"too high")
         strategy = np.where(better, q.argmax(axis=1), strategy)
-    raise SolverError("max_reachability: policy iteration did not converge")
+        fingerprint = _fingerprint(strategy)
+        if fingerprint in visited:  # gains that were round-off: the values cannot have risen
+            if tolerance >= coarse_tolerance:
+                raise SolverError(f"max_reachability: policy iteration cycles through strategies "
+                                  f"even on gains above {tolerance:.0e}")
+            log.warning("max_reachability: policy iteration came back to a strategy it had "
+                        "evaluated (switches on gains of %.0e are round-off here); switching "
+                        "only on gains above %.0e from now on", tolerance, coarse_tolerance)
+            tolerance, visited = coarse_tolerance, set()
+        visited.add(fingerprint)
+    raise SolverError(f"max_reachability: policy iteration did not converge in {max_iterations} "
+                      f"iterations")
+
+
+def _fingerprint(strategy: np.ndarray) -> bytes:
+    """A short digest of a strategy ``int [n]`` (a set of them stays small at 10^6 states)."""
+    return hashlib.blake2b(np.ascontiguousarray(strategy).tobytes(), digest_size=16).digest()
