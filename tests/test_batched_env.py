@@ -131,5 +131,38 @@ def test_round_off_mass_never_falls_on_a_padding_slot():
     u = torch.tensor([[1.0 - 1e-12]], dtype=torch.float64)
     for p in range(product.num_states):
         for a in np.flatnonzero(product.action_mask[p]):
-            column = int((env._cumulative[p, a] <= u).sum())
+            column = int((env._cumulative[p * product.num_actions + a] <= u).sum())
             assert product.probabilities[p, a, column] > 0, (p, a, column)
+
+
+def _first_available(env):
+    return env.action_mask[env.state].to(torch.int64).argmax(1)
+
+
+@pytest.mark.parametrize("focus_share", [0.0, 0.5])
+def test_a_step_with_its_numbers_drawn_ahead_is_the_step_that_draws_them(product, focus_share):
+    """``draw(1)[0]`` consumes the generator as a plain step does: from the same seed the same
+    plays, restarts and focus starts included, and the same generator state after them."""
+    focus = np.flatnonzero(~product.is_dummy)[:3]
+    envs = [BatchedProductEnv(product, 32, max_steps=4, seed=7, restart_dead=True,
+                              focus_starts=focus, focus_share=focus_share) for _ in range(2)]
+    for env in envs:
+        env.reset()
+    for _ in range(20):  # past several truncations (max_steps=4) and restarts
+        plain = envs[0].step(_first_available(envs[0]))
+        ahead = envs[1].step(_first_available(envs[1]), draws=envs[1].draw(1)[0])
+        for name in ("next_state", "reward", "discount", "truncated", "terminated", "state"):
+            assert torch.equal(getattr(plain, name), getattr(ahead, name)), name
+    assert torch.equal(envs[0].generator.get_state(), envs[1].generator.get_state())
+
+
+def test_draws_ahead_hold_fresh_starts_and_uniforms_for_every_step(product):
+    env = BatchedProductEnv(product, 16, seed=3)
+    draws = env.draw(5)
+    assert draws.successor.shape == (5, 16, 1) and draws.successor.dtype == torch.float64
+    assert ((draws.successor >= 0) & (draws.successor < 1)).all()
+    assert draws.start.shape == (5, 16)
+    assert not torch.as_tensor(product.is_dummy)[draws.start].any()  # starts are never dummies
+    assert draws[2].start.shape == (16,) and torch.equal(draws[2].successor, draws.successor[2])
+    fixed = BatchedProductEnv(product, 4, random_start=False, seed=3).draw(3)
+    assert torch.all(fixed.start == product.start)

@@ -50,6 +50,20 @@ def test_without_repeats_the_rollout_is_plain_epsilon_greedy_and_unchanged():
 
 
 @pytest.mark.parametrize("mu", [0.0, 2.0])
+def test_a_rollout_draws_its_numbers_whatever_is_played(mu):
+    """Every random number of a rollout is drawn at its start: two different players consume
+    the same seed's generator alike (a checkpoint between rollouts needs only its state), while
+    their plays differ."""
+    plays, states = [], []
+    for seed in (0, 1):
+        env = adversary_env()
+        plays.append(epsilon_greedy_rollout(env, q_of(env, seed), 0.3, 16, torch.float32, mu))
+        states.append(env.generator.get_state())
+    assert torch.equal(states[0], states[1])
+    assert not torch.equal(plays[0].action, plays[1].action)
+
+
+@pytest.mark.parametrize("mu", [0.0, 2.0])
 def test_acting_from_a_table_of_every_state_s_q_plays_exactly_as_the_network(mu):
     # train_deep acts from tabulated(network) on small products: the same play, bit for bit
     plays = []
@@ -68,14 +82,17 @@ def test_random_actions_are_uniform_over_the_available_ones_as_multinomial_draws
     generator = torch.Generator().manual_seed(5)
     mask = torch.rand(4000, 5, generator=generator) < 0.5
     mask[:, 2] |= ~mask.any(dim=1)  # every row has an available action
-    drawn = uniform_available(mask, torch.Generator().manual_seed(1), dtype)
-    # the same draws as torch.multinomial from the same generator: earlier runs replay exactly
+    race = torch.empty(mask.shape, dtype=dtype).exponential_(
+        1.0, generator=torch.Generator().manual_seed(1))
+    drawn = uniform_available(mask, race)
+    # the same draws as torch.multinomial from the same generator's exponentials
     expected = torch.multinomial(mask.to(dtype), 1, generator=torch.Generator().manual_seed(1))
     assert torch.equal(drawn, expected[:, 0])
     assert mask[torch.arange(len(mask)), drawn].all()  # never an unavailable action
     # uniform over the 3 available actions of one mask, 60,000 draws
     row = torch.tensor([[True, False, True, True, False]]).expand(60000, 5)
-    counts = torch.bincount(uniform_available(row, generator, dtype), minlength=5)
+    race = torch.empty(row.shape, dtype=dtype).exponential_(1.0, generator=generator)
+    counts = torch.bincount(uniform_available(row, race), minlength=5)
     assert counts[[1, 4]].sum() == 0
     shares = counts[[0, 2, 3]].double() / 60000
     assert torch.allclose(shares, torch.full((3,), 1 / 3, dtype=torch.float64), atol=0.01)

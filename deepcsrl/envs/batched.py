@@ -78,6 +78,25 @@ class Step:
     state: torch.Tensor
 
 
+@dataclass
+class StepDraws:
+    """The random numbers of environment steps drawn ahead (:meth:`BatchedProductEnv.draw`), so
+    that a rollout of ``T`` steps draws them in two calls instead of ``2 T``: leading shape
+    ``[T, N]``; ``draws[t]`` are step ``t``'s (shape ``[N, ...]``).
+
+    Attributes:
+        successor: ``float64 [T, N, 1]`` uniforms in [0, 1) that pick each step's successor.
+        start: ``int64 [T, N]`` the fresh start each play continues from where its episode ends
+            after the step (drawn for every play, used where it ends: no host sync).
+    """
+
+    successor: torch.Tensor
+    start: torch.Tensor
+
+    def __getitem__(self, t: int) -> StepDraws:
+        return StepDraws(self.successor[t], self.start[t])
+
+
 class BatchedProductEnv:
     """``num_envs`` plays of a product game on ``device``.
 
@@ -115,8 +134,11 @@ class BatchedProductEnv:
         self.num_states, self.num_actions = product.num_states, product.num_actions
         self.num_game_actions = product.num_game_actions
         tensor = lambda a, dtype: torch.tensor(np.asarray(a), dtype=dtype, device=self.device)  # noqa: E731
-        # successor tables: sample j with cumulative[p, a, j-1] <= u < cumulative[p, a, j]
-        self._successors = tensor(product.successors, torch.int64)  # [P, A*, K]
+        # the tables of every (state, action) pair, one row per flat index p·A* + a (a step
+        # gathers rows of the pairs it takes: a quarter of 2-D indexing's cost)
+        P, A = product.action_mask.shape
+        # successors: sample j with cumulative[pair, j-1] <= u < cumulative[pair, j]
+        self._successors = tensor(product.successors.reshape(P * A, -1), torch.int64)  # [P·A*, K]
         # closed at 1 from the last real successor on, so that no round-off mass of a
         # distribution summing to 1 ± ε ever falls on a padding slot
         cumulative = np.cumsum(product.probabilities, axis=2)
@@ -125,11 +147,10 @@ class BatchedProductEnv:
         closed = np.arange(K)[None, None, :] >= last[..., None]
         cumulative = np.where(closed, np.where(product.action_mask, 1.0, 0.0)[..., None],
                               cumulative)
-        self._cumulative = tensor(cumulative, torch.float64)
+        self._cumulative = tensor(cumulative.reshape(P * A, K), torch.float64)  # [P·A*, K]
         # reward and discount of every (state, action), ε-switches included: the product's rule
         self._product = product
-        self._reward = torch.empty(product.action_mask.shape, dtype=torch.float64,
-                                   device=self.device)  # [P, A*]
+        self._reward = torch.empty(P * A, dtype=torch.float64, device=self.device)  # [P·A*]
         self._discount = torch.empty_like(self._reward)
         self.set_discounts(product.discounts)
         # what the learner may read about a state
@@ -185,15 +206,16 @@ class BatchedProductEnv:
         product = self._product.with_discounts(discounts)
         reward, discount = product.reward_discount(np.arange(product.num_states)[:, None],
                                                    np.arange(product.num_actions)[None, :])
-        self._reward.copy_(torch.as_tensor(reward))
-        self._discount.copy_(torch.as_tensor(discount))
+        self._reward.copy_(torch.as_tensor(reward).view(-1))
+        self._discount.copy_(torch.as_tensor(discount).view(-1))
         self.discounts = discounts
 
     def reward_discount(self, states: torch.Tensor,
                         actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Reward and discount (float64) of taking ``actions`` in ``states`` (same shapes): known
         from the automaton, as every step reports them."""
-        return self._reward[states, actions], self._discount[states, actions]
+        pair = states * self.num_actions + actions
+        return self._reward[pair], self._discount[pair]
 
     def _start_states(self, count: int) -> torch.Tensor:
         if not self.random_start:
@@ -215,10 +237,21 @@ class BatchedProductEnv:
         self.elapsed.zero_()
         return self.state
 
-    def step(self, actions: torch.Tensor, check: bool = True) -> Step:
+    def draw(self, steps: int) -> StepDraws:
+        """The random numbers of the next ``steps`` calls of :meth:`step`, drawn now from
+        :attr:`generator` (pass ``draws[t]`` to the ``t``-th). ``draw(1)[0]`` consumes the
+        generator exactly as a :meth:`step` without draws does, so the two give the same play."""
+        successor = torch.rand(steps, self.num_envs, 1, generator=self.generator,
+                               device=self.device, dtype=torch.float64)
+        start = self._start_states(steps * self.num_envs).view(steps, self.num_envs)
+        return StepDraws(successor, start)
+
+    def step(self, actions: torch.Tensor, check: bool = True,
+             draws: StepDraws | None = None) -> Step:
         """Take ``actions [N]`` (they must be available: see :attr:`action_mask`) in every play.
 
         ``check=False`` skips the availability check, which costs a device-to-host sync.
+        ``draws``: this step's random numbers (one step of :meth:`draw`); None draws them now.
         """
         actions = actions.to(device=self.device, dtype=torch.int64)
         state = self.state
@@ -226,23 +259,20 @@ class BatchedProductEnv:
             bad = int(torch.nonzero(~self.action_mask[state, actions])[0, 0])
             raise ValueError(f"play {bad}: action {int(actions[bad])} is not available in "
                              f"product state {int(state[bad])}")
-        u = torch.rand(self.num_envs, 1, generator=self.generator, device=self.device,
-                       dtype=torch.float64)
+        if draws is None:
+            draws = self.draw(1)[0]
+        pair = torch.add(actions, state, alpha=self.num_actions)  # [N]: the tables' rows
         # how many cumulative probabilities are <= u (the rows are sorted)
-        # one flat (state, action) index and row gathers: a quarter of 2-D indexing's cost
-        pair = torch.add(actions, state, alpha=self.num_actions)  # [N]
-        column = torch.searchsorted(self._cumulative.view(-1, self._cumulative.shape[2])
-                                    .index_select(0, pair), u, right=True)  # [N, 1]
-        next_state = (self._successors.view(-1, self._successors.shape[2]).index_select(0, pair)
-                      .gather(1, column).squeeze(1))
-        reward = self._reward.view(-1).index_select(0, pair)
-        discount = self._discount.view(-1).index_select(0, pair)
+        column = torch.searchsorted(self._cumulative.index_select(0, pair), draws.successor,
+                                    right=True)  # [N, 1]
+        next_state = self._successors.index_select(0, pair).gather(1, column).squeeze(1)
+        reward = self._reward.index_select(0, pair)
+        discount = self._discount.index_select(0, pair)
         self.elapsed += 1
         truncated = self.elapsed >= self.max_steps
         terminated = self._restarts_at.index_select(0, next_state)
         ended = truncated | terminated
-        # fresh starts are drawn for every play and used where ended: no host sync
-        continuing = torch.where(ended, self._start_states(self.num_envs), next_state)
+        continuing = torch.where(ended, draws.start, next_state)
         self.elapsed.masked_fill_(ended, 0)
         self.state = continuing
         return Step(next_state, reward, discount, truncated, terminated, continuing)

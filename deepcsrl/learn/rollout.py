@@ -177,15 +177,12 @@ def draw_from_cdf(cdf: torch.Tensor, uniform: torch.Tensor) -> torch.Tensor:
     return torch.searchsorted(cdf, uniform, right=True).clamp_(max=len(cdf) - 1)
 
 
-def uniform_available(mask: torch.Tensor, generator: torch.Generator,
-                      dtype: torch.dtype) -> torch.Tensor:
-    """One available action per row, uniformly: ``mask [N, A]`` (every row has one) → ``int64
-    [N]``. An exponential race (Gumbel-max): the argmax of ``mask / E`` with ``E ~ Exp(1)`` of
-    ``dtype``. It is how ``torch.multinomial(mask, 1)`` draws, so it consumes ``generator`` the
-    same way and draws the same actions, without multinomial's input checks (two reductions and
-    host syncs per call: three quarters of its time at 64 plays)."""
-    race = torch.empty(mask.shape, dtype=dtype, device=mask.device).exponential_(
-        1.0, generator=generator)
+def uniform_available(mask: torch.Tensor, race: torch.Tensor) -> torch.Tensor:
+    """One available action per row, uniformly: ``mask [N, A]`` (every row has one) and
+    ``race [N, A]`` of independent Exp(1) draws → ``int64 [N]``. An exponential race
+    (Gumbel-max): the argmax of ``mask / race``. It is how ``torch.multinomial(mask, 1)`` draws,
+    without multinomial's input checks (two reductions and host syncs per call: three quarters
+    of its time at 64 plays), and its draws can be made ahead for a whole rollout."""
     return torch.argmax(mask / race, dim=-1)  # bool / float: promoted inside the one op
 
 
@@ -199,6 +196,12 @@ def epsilon_greedy_rollout(env: BatchedProductEnv, q_values: Callable[[torch.Ten
     probability ε, uniformly among the available actions. ``dtype`` is that of the random draws
     (it fixes how the generator is consumed, so a learner's runs stay reproducible).
 
+    Every random number of the rollout — the players' and the environment's
+    (:meth:`~deepcsrl.envs.batched.BatchedProductEnv.draw`) — is drawn at its start, a few calls
+    of ``T`` steps each instead of a few per step (per-call cost dominates at these sizes:
+    adversary's acting 1.4× faster). The generator's state between rollouts is all a checkpoint
+    needs, and a one-step rollout (tabular's) consumes it as one step of plain play did.
+
     With ``repeat_mu`` μ > 1, εz-greedy (Dabney et al., ICLR 2021, "Temporally-extended
     ε-greedy exploration"): an exploratory action is repeated for n of its player's own moves,
     n drawn from P(n) ∝ n^(−μ) up to ``steps``, as long as it stays available; while a play's
@@ -207,24 +210,31 @@ def epsilon_greedy_rollout(env: BatchedProductEnv, q_values: Callable[[torch.Ten
     can reach states one-step ε-greedy visits only by chance (a wait of many moves, a walk across
     the grid). With μ = 0 (off) the generator is consumed exactly as plain ε-greedy.
     """
-    N, device = env.num_envs, env.device
+    N, A, device, generator = env.num_envs, env.num_actions, env.device, env.generator
     columns: dict[str, list[torch.Tensor]] = {name: [] for name in Rollout.__dataclass_fields__}
+    # the rollout's random numbers, in the order one step would draw them
+    races = torch.empty(steps, N, A, dtype=dtype, device=device).exponential_(
+        1.0, generator=generator)  # [T, N, A*]: uniform_available's
+    explores = torch.rand(steps, N, generator=generator, device=device, dtype=dtype) < epsilon
     repeating = repeat_mu > 0
     if repeating:
         weights = zeta_weights(repeat_mu, steps)
         lengths_cdf = (weights.cumsum(0) / weights.sum()).to(device=device, dtype=dtype)
+        run_lengths = draw_from_cdf(lengths_cdf, torch.rand(
+            steps * N, generator=generator, device=device, dtype=dtype)).view(steps, N)
         run_action = torch.zeros(N, dtype=torch.int64, device=device)
         run_owner = torch.zeros(N, dtype=torch.int64, device=device)
         run_left = torch.zeros(N, dtype=torch.int64, device=device)  # owner's moves still to go
-    for _ in range(steps):
+    env_draws = env.draw(steps)
+    for t in range(steps):
         state = env.state
         mask = env.action_mask.index_select(0, state)  # [N, A*]
         owner = env.owner.index_select(0, state)
         greedy = (q_values.greedy.index_select(0, state) if isinstance(q_values, QTable)
                   else greedy_actions(q_values(state), mask, owner,
                                       env.tie_rank.index_select(0, state)))
-        random = uniform_available(mask, env.generator, dtype)
-        explore = torch.rand(N, generator=env.generator, device=device, dtype=dtype) < epsilon
+        random = uniform_available(mask, races[t])
+        explore = explores[t]
         if repeating:
             active = run_left > 0
             mine = active & (run_owner == owner)  # this play's run is the mover's own
@@ -233,17 +243,15 @@ def epsilon_greedy_rollout(env: BatchedProductEnv, q_values: Callable[[torch.Ten
             # mover plays greedily
             busy = repeated | (active ^ mine)  # mine implies active: ^ is active & ~mine
             start = explore > busy  # explore & ~busy in one op
-            drawn = draw_from_cdf(lengths_cdf, torch.rand(N, generator=env.generator,
-                                                          device=device, dtype=dtype))
             run_action = torch.where(start, random, run_action)
             run_owner = torch.where(start, owner, run_owner)
-            run_left = torch.where(start, drawn,  # drawn = n − 1 moves still to go
+            run_left = torch.where(start, run_lengths[t],  # n − 1 moves still to go
                                    (run_left - repeated.long()).mul_(busy))  # 0 where none goes on
             action = torch.where(repeated | start, run_action, greedy)
         else:
             repeated = torch.zeros_like(explore)
             action = torch.where(explore, random, greedy)
-        step = env.step(action, check=False)
+        step = env.step(action, check=False, draws=env_draws[t])
         for name, value in (("state", state), ("action", action), ("greedy", greedy),
                             ("repeated", repeated), ("reward", step.reward),
                             ("discount", step.discount), ("next_state", step.next_state),
