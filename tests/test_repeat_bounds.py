@@ -69,3 +69,19 @@ def test_the_bound_raises_the_controller_s_target_and_lowers_the_environment_s()
 def test_the_deep_learner_learns_a_tiny_game_to_its_optimum_with_bounds():
     assert certified_after_learning_the_tiny_game(
         exploration_repeat_mu=2.0, repeat_returns="bounds") == pytest.approx(0.6)
+
+
+@pytest.mark.parametrize("mode", ["both", "controller", "environment", "bounds"])
+def test_after_repeat_returns_until_returns_stop_at_repeats(mode):
+    played, owner = one_play()
+    config = DeepConfig(exploration_repeat_mu=2.0, consistent=False, relabel=False,
+                        repeat_returns=mode, repeat_returns_until=0.5, total_steps=100)
+    during, after = (rollout_transitions(played, owner, config, steps) for steps in (49, 50))
+    assert during["next_state"].tolist() == rows_for(mode)["next_state"].tolist()
+    none = rows_for("none")
+    for name in FIELDS:  # as if nobody's returns ran through repeats (a bound: the row's own)
+        assert torch.equal(after[name], none[name]), name
+        if mode == "bounds":
+            assert torch.equal(after[f"bound_{name}"], none[name]), name
+    with pytest.raises(ValueError, match="repeat_returns_until"):
+        DeepConfig(repeat_returns_until=0.0)

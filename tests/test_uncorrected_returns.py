@@ -62,11 +62,11 @@ def test_the_deep_learner_learns_a_tiny_game_to_its_optimum_with_uncorrected_ret
 
 
 def test_rollouts_after_uncorrected_until_are_stored_with_watkins_returns(monkeypatch):
-    stored = []  # (env steps when stored, whether uncorrected)
+    stored = []  # (the learner's env steps when stored, the env steps the rows were told)
 
-    def recording(played, owner, config, uncorrected_phase=True):
-        stored.append((learner.env_steps, uncorrected_phase))
-        return rollout_transitions(played, owner, config, uncorrected_phase)
+    def recording(played, owner, config, env_steps=0):
+        stored.append((learner.env_steps, env_steps))
+        return rollout_transitions(played, owner, config, env_steps)
 
     monkeypatch.setattr(deepcsrl.learn.deep, "rollout_transitions", recording)
     product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
@@ -77,11 +77,13 @@ def test_rollouts_after_uncorrected_until_are_stored_with_watkins_returns(monkey
     learner = DeepLearner(env, config, product_features(env, one_hot_game_features(4)), seed=0)
     env.reset()
     train_deep(env, config, learner)
-    # 10 iterations of 64 env steps; uncorrected while fewer than 0.35 · 640 = 224 were played
-    assert stored == [(64 * i, 64 * i < 224) for i in range(10)]
-    # and the rows stored without it are Watkins' (one_play explores at steps 0, 2, 3 and 5)
+    # 10 iterations of 64 env steps, each stored with the steps played before it
+    assert stored == [(64 * i, 64 * i) for i in range(10)]
+    # uncorrected while fewer than 0.35 · 640 = 224 were played, Watkins' after (one_play
+    # explores at steps 0, 2, 3 and 5)
     played, owner = one_play()
-    watkins = rollout_transitions(played, owner, DeepConfig(
-        exploration_repeat_mu=2.0, consistent=False, relabel=False, uncorrected_returns="both"),
-        uncorrected_phase=False)
-    assert watkins["next_state"].tolist() == rows()["next_state"].tolist()
+    phased = DeepConfig(exploration_repeat_mu=2.0, consistent=False, relabel=False,
+                        uncorrected_returns="both", uncorrected_until=0.35, total_steps=640)
+    assert rollout_transitions(played, owner, phased, 223)["next_state"].tolist() == [6] * 6
+    watkins = rollout_transitions(played, owner, phased, 224)
+    assert watkins["next_state"].tolist() == rows()["next_state"].tolist() == [3, 2, 3, 6, 5, 6]

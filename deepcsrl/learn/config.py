@@ -177,6 +177,12 @@ class DeepConfig(PlayOptions):
     to play it, so its return bounds the controller's Q from below and the environment's from
     above). A wait still learns its repeated return; a move whose repeat runs into trouble is no
     longer dragged below its value by it."""
+    repeat_returns_until: float = 1.0
+    """Fraction of ``total_steps`` up to which rollouts are stored with ``repeat_returns``;
+    after it their returns stop at repeats (as ``none``: repeats still explore), so that the
+    values the returns through repeats carried far early are pulled to the greedy play's, whose
+    values a repeat's return underestimates for the controller (the replay still holds older
+    rows for ``buffer_size`` transitions). 1: the whole run."""
     uncorrected_returns: str = "none"
     """Whose exploratory moves the n-step transitions run on through (uncorrected n-step
     returns, as DQN's and Rainbow's; Peng's Q(λ) with λ = 1, Kozuno et al., AISTATS 2021) —
@@ -248,6 +254,7 @@ class DeepConfig(PlayOptions):
         "epsilon_end": (0, 1, "[]"), "exploration_fraction": (0, 1, "(]"),
         "reward_scale": (0, None, "()"), "average_horizon": (0, None, "[]"),
         "average_from": (0, 1, "[)"), "uncorrected_until": (0, 1, "(]"),
+        "repeat_returns_until": (0, 1, "(]"),
         "exploration_repeat_mu": (0, None, "[]"),
         **PlayOptions.PLAY_RANGES,
     }

@@ -293,19 +293,23 @@ def minimax_targets(batch: Batch, online: nn.Module, target: nn.Module, double_q
 
 
 def rollout_transitions(played: Rollout, owner: torch.Tensor, config: DeepConfig,
-                        uncorrected_phase: bool = True) -> dict[str, torch.Tensor]:
+                        env_steps: int = 0) -> dict[str, torch.Tensor]:
     """A rollout's n-step transitions as replay rows, one per step: ``state``, ``action``,
     ``reward`` (the return, unscaled), ``discount`` (the product of discounts), ``next_state``
     (bootstrapped from) and ``loop``, each ``[T · N]``; ``played`` has fields ``[T, N]``,
     ``owner [P]`` is every product state's. With ``repeat_returns=bounds`` the same four with a
     ``bound_`` prefix hold the transition through both players' repeats (see
-    :func:`tightened_targets`). ``uncorrected_phase`` False: Watkins' returns whatever
-    ``config.uncorrected_returns`` says (its phase of the run is over)."""
+    :func:`tightened_targets`). ``env_steps``, played before this rollout, says which phases
+    of the run are over: from ``uncorrected_until · total_steps`` on, Watkins' returns whatever
+    ``config.uncorrected_returns`` says; from ``repeat_returns_until · total_steps`` on, returns
+    stop at repeats whatever ``config.repeat_returns`` says (as ``none``)."""
     state = played.state
-    repeating = config.exploration_repeat_mu > 0
+    repeating = (config.exploration_repeat_mu > 0
+                 and env_steps < config.repeat_returns_until * config.total_steps)
+    uncorrected = env_steps < config.uncorrected_until * config.total_steps
     # a transition runs on through greedy moves (Watkins) and the uncorrected players' others
     runs_on = played.greedy
-    for player in UNCORRECTED_RETURNS[config.uncorrected_returns] if uncorrected_phase else ():
+    for player in UNCORRECTED_RETURNS[config.uncorrected_returns] if uncorrected else ():
         runs_on = runs_on | (owner[state] == player)
 
     def transitions(players) -> dict[str, torch.Tensor]:
@@ -407,9 +411,7 @@ def train_deep(
         """Store a rollout's n-step transitions (and relabeled siblings) in the replay."""
         state, action, successor = played.state, played.action, played.next_state  # [T, N]
         with phase("n_step"):
-            new = rollout_transitions(
-                played, env.owner, config,
-                learner.env_steps < config.uncorrected_until * config.total_steps)
+            new = rollout_transitions(played, env.owner, config, learner.env_steps)
         if relabeler is not None:  # one-step siblings of every game step (column 0 is original)
             with phase("relabel"):
                 relabeled = relabeler.expand(state.view(-1), action.view(-1), successor.view(-1))
