@@ -13,6 +13,8 @@ only; no learner reads the model):
     python scripts/study_deep.py environment --run DIR    # how close the learned environment is
                                                           # to the worst case
     python scripts/study_deep.py dead --exp adversary     # steps spent in dead states
+    python scripts/study_deep.py values --run DIR         # how far learned values have caught
+                                                          # up with the exact ones
 
 ``fit``: how well the experiment's network (its ``agent.encoding``, ``hidden``, ``layers``;
 overrides change them) can represent the exact discounted Q* (Adam on uniformly drawn states,
@@ -59,6 +61,10 @@ plays it too).
 dead_states`: worth 0 whatever is played) by the exact optimal strategy of both players played
 ε-greedily from random starts (4,096 plays, 1,000-step episodes, the last 2,000 of 3,000 steps),
 with and without ``restart_dead``: what share of a learner's samples teaches a known 0.
+``values``: a run's learned value of its strategy's action against the exact discounted value
+(at the run's discounts) at the live controller states (exact value above 10^-3): the median
+and quartiles of learned / exact, and both at the start. Learned values far below the exact
+ones leave the order of moves with close exact values to chance.
 """
 
 from __future__ import annotations
@@ -76,7 +82,7 @@ from deepcsrl.envs import BatchedProductEnv
 from deepcsrl.envs.batched import tie_rank_table
 from deepcsrl.exact import best_response_probability, certified_probability, solve_discounted
 from deepcsrl.exact import q_values as exact_q_values
-from deepcsrl.exact.diagnose import diagnose_strategy, minimal_corrections
+from deepcsrl.exact.diagnose import diagnose_strategy, minimal_corrections, value_ratios
 from deepcsrl.exact.discounted import value_iteration
 from deepcsrl.experiment import build_setup, evaluated_states, grid_mean, grid_table, optimum
 from deepcsrl.games import CONTROLLER, ENVIRONMENT
@@ -406,14 +412,29 @@ def critical(run_dir: Path, checkpoint: str, target: str, extra: list[str]) -> N
               f"{learned[s, b]:.4f}); relative gap {relative[s]:.3g}")
 
 
+def values(run_dir: Path, checkpoint: str, extra: list[str]) -> None:
+    cfg, setup, product, config, env, learner = load_run(run_dir, checkpoint, extra)
+    strategy = learner.strategy(env)  # [P]
+    learned = learner.q_values(torch.arange(product.num_states)).numpy()  # [P, A*], unscaled
+    chosen = learned[np.arange(product.num_states), strategy]  # [P]
+    exact = solve_discounted(product).values  # [P]
+    ratios = value_ratios(product, chosen, exact)
+    low, median, high = np.quantile(ratios, [0.25, 0.5, 0.75])
+    print(f"{run_dir / checkpoint} at {learner.env_steps:,} env steps: at the start learned "
+          f"{chosen[product.start]:.4f}, exact {exact[product.start]:.4f}; learned / exact at "
+          f"{len(ratios)} live controller states: median {median:.3f}, quartiles {low:.3f} "
+          f"{high:.3f}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("study", choices=("fit", "sweeps", "curriculum", "horizons", "nstep",
                                           "expected", "noise", "critical", "check",
-                                          "environment", "dead"))
-    parser.add_argument("--run", type=Path, help="critical, check, environment: a train run's dir")
+                                          "environment", "dead", "values"))
+    parser.add_argument("--run", type=Path,
+                        help="critical, check, environment, values: a train run's dir")
     parser.add_argument("--checkpoint", default="checkpoint.pt",
-                        help="critical, check, environment: its file")
+                        help="critical, check, environment, values: its file")
     parser.add_argument("--target", choices=("start", "grid"), default="start",
                         help="critical: what the corrections must reach, the optimum at the "
                              "start or the grid mean with every wrong state corrected")
@@ -437,12 +458,14 @@ def main() -> None:
                         help="Hydra overrides, e.g. discounts.gamma_b=0.995")
     args = parser.parse_intermixed_args()  # overrides before or after options
     torch.set_num_threads(1)
-    if args.study in ("critical", "check", "environment") and args.run is None:
+    if args.study in ("critical", "check", "environment", "values") and args.run is None:
         parser.error(f"{args.study} needs --run DIR")
     if args.study == "check":
         return check(args.run, args.checkpoint, args.overrides)
     if args.study == "environment":
         return environment(args.run, args.checkpoint, args.overrides)
+    if args.study == "values":
+        return values(args.run, args.checkpoint, args.overrides)
     if args.study == "critical":
         return critical(args.run, args.checkpoint, args.target, args.overrides)
     cfg = compose([f"+exp={args.exp}", *args.overrides])

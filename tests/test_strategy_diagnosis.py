@@ -127,3 +127,22 @@ def test_minimal_corrections_of_a_spoiled_strategy_still_certify_the_optimum(adv
     assert at_start(kept) >= optimum - 1e-9
     for s in kept:
         assert at_start([x for x in kept if x != s]) < optimum - 1e-9
+
+
+def test_value_ratios_compare_learned_with_exact_values_at_live_controller_states():
+    from test_tabular_minimax_q import gamble
+
+    from deepcsrl.exact import solve_discounted
+    from deepcsrl.exact.diagnose import value_ratios
+    from deepcsrl.logic import translate
+    from deepcsrl.product import Discounts, build_product
+
+    product = build_product(gamble(), translate("GF b"), Discounts(0.5, 0.9, 0.95))
+    exact = solve_discounted(product).values  # [P]
+    live = (product.owner == CONTROLLER) & ~product.is_dummy & (exact > 1e-3)
+    assert 0 < live.sum() < product.num_states  # some states are left out
+    assert np.allclose(value_ratios(product, exact, exact), 1.0)
+    halved = value_ratios(product, np.where(live, exact / 2, 7.0), exact)
+    assert len(halved) == live.sum() and np.allclose(halved, 0.5)  # the others never count
+    with pytest.raises(ValueError, match=r"must be \[P\]"):
+        value_ratios(product, exact[:-1], exact)

@@ -77,3 +77,18 @@ def minimal_corrections(candidates: Sequence[int], enough: Callable[[list[int]],
         else:
             kept.append(pending.pop(0))
     return kept, calls
+
+
+def value_ratios(product: ProductGame, learned: np.ndarray, exact: np.ndarray,
+                 floor: float = 1e-3, player: int = CONTROLLER) -> np.ndarray:
+    """``learned / exact`` at ``player``'s live states (not ε-dummies, exact value above
+    ``floor``), ``float [n]``: how far learned values ``float [P]`` (e.g. the learned Q of the
+    strategy's action, unscaled) have caught up with the exact discounted values ``float [P]``
+    (:func:`deepcsrl.exact.solve_discounted`'s at the same discounts). Dead states (exact 0)
+    say nothing about it and are left out."""
+    learned, exact = np.asarray(learned, dtype=np.float64), np.asarray(exact, dtype=np.float64)
+    if learned.shape != (product.num_states,) or exact.shape != (product.num_states,):
+        raise ValueError(f"learned and exact values must be [P] = [{product.num_states}], got "
+                         f"{learned.shape} and {exact.shape}")
+    live = (product.owner == player) & ~product.is_dummy & (exact > floor)
+    return learned[live] / exact[live]
