@@ -15,6 +15,8 @@ only; no learner reads the model):
     python scripts/study_deep.py dead --exp adversary     # steps spent in dead states
     python scripts/study_deep.py values --run DIR         # how far learned values have caught
                                                           # up with the exact ones
+    python scripts/study_deep.py differ --run DIR         # which of the states where two
+                                                          # checkpoints differ matter
 
 ``fit``: how well the experiment's network (its ``agent.encoding``, ``hidden``, ``layers``;
 overrides change them) can represent the exact discounted Q* (Adam on uniformly drawn states,
@@ -65,6 +67,11 @@ with and without ``restart_dead``: what share of a learner's samples teaches a k
 (at the run's discounts) at the live controller states (exact value above 10^-3): the median
 and quartiles of learned / exact, and both at the start. Learned values far below the exact
 ones leave the order of moves with close exact values to chance.
+``differ``: two checkpoints of a run (``--checkpoint``, ``--against``: by default the final one
+and ``best_checkpoint.pt``): what each certifies (``--target``: at the start or the grid mean),
+and a minimal set of the controller states where their strategies differ whose switch to
+``--against``'s actions alone gives the first at least what the second certifies, each with both
+checkpoints' learned Q-values and the exact ones.
 """
 
 from __future__ import annotations
@@ -426,18 +433,62 @@ def values(run_dir: Path, checkpoint: str, extra: list[str]) -> None:
           f"{high:.3f}")
 
 
+def differ(run_dir: Path, checkpoint: str, against: str, target: str, extra: list[str]) -> None:
+    cfg, setup, product, config, env, first = load_run(run_dir, checkpoint, extra)
+    other = load_run(run_dir, against, extra)[-1]
+    every = torch.arange(product.num_states)
+    strategy, other_strategy = first.strategy(env), other.strategy(env)  # [P] each
+    learned, other_learned = first.q_values(every).numpy(), other.q_values(every).numpy()
+    q_star = solve_discounted(product).q_values
+    sources = (np.array([product.start]) if target == "start"
+               else evaluated_states(setup.grid, product))
+
+    def score(played) -> float:
+        certified = certified_probability(product, played, sources=sources,
+                                          backend=cfg.exact.backend)
+        return (certified[product.start] if target == "start"
+                else grid_mean(grid_table(setup.grid, product, certified)))
+
+    def switched(states) -> np.ndarray:
+        played = strategy.copy()
+        played[states] = other_strategy[states]
+        return played
+
+    differing = np.flatnonzero((strategy != other_strategy) & (product.owner == CONTROLLER))
+    goal = score(other_strategy)
+    where = "at the start" if target == "start" else "as the grid mean"
+    print(f"{run_dir / checkpoint} ({first.env_steps:,} env steps) certifies "
+          f"{score(strategy):.4f} {where}, {run_dir / against} ({other.env_steps:,}) "
+          f"{goal:.4f}; their strategies differ at {len(differing)} controller states")
+    if score(switched(differing)) < goal - 1e-9:
+        return print("  (switching all of them does not give the second's: environment states "
+                     "differ too)")
+    needed, calls = minimal_corrections(list(differing),
+                                        lambda trial: score(switched(trial)) >= goal - 1e-9)
+    print(f"  {len(needed)} of them alone give at least {goal:.4f} ({calls} certifications):")
+    for s in needed:
+        a, b = strategy[s], other_strategy[s]
+        print(f"    {product.describe(s)}: {product.action_name(s, a)} (exact {q_star[s, a]:.4f}, "
+              f"learned {learned[s, a]:.4f}, then {other_learned[s, a]:.4f}) instead of "
+              f"{product.action_name(s, b)} (exact {q_star[s, b]:.4f}, learned "
+              f"{learned[s, b]:.4f}, then {other_learned[s, b]:.4f})")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("study", choices=("fit", "sweeps", "curriculum", "horizons", "nstep",
                                           "expected", "noise", "critical", "check",
-                                          "environment", "dead", "values"))
+                                          "environment", "dead", "values", "differ"))
     parser.add_argument("--run", type=Path,
-                        help="critical, check, environment, values: a train run's dir")
+                        help="critical, check, environment, values, differ: a train run's dir")
     parser.add_argument("--checkpoint", default="checkpoint.pt",
-                        help="critical, check, environment, values: its file")
+                        help="critical, check, environment, values, differ: its file")
+    parser.add_argument("--against", default="best_checkpoint.pt",
+                        help="differ: the run's other checkpoint")
     parser.add_argument("--target", choices=("start", "grid"), default="start",
                         help="critical: what the corrections must reach, the optimum at the "
-                             "start or the grid mean with every wrong state corrected")
+                             "start or the grid mean with every wrong state corrected; "
+                             "differ: what is compared")
     parser.add_argument("--exp", default="adversary")
     parser.add_argument("--steps", type=int, default=20_000, help="fit, expected: Adam steps")
     parser.add_argument("--counts", type=int, nargs="+",
@@ -458,12 +509,14 @@ def main() -> None:
                         help="Hydra overrides, e.g. discounts.gamma_b=0.995")
     args = parser.parse_intermixed_args()  # overrides before or after options
     torch.set_num_threads(1)
-    if args.study in ("critical", "check", "environment", "values") and args.run is None:
+    if args.study in ("critical", "check", "environment", "values", "differ") and args.run is None:
         parser.error(f"{args.study} needs --run DIR")
     if args.study == "check":
         return check(args.run, args.checkpoint, args.overrides)
     if args.study == "environment":
         return environment(args.run, args.checkpoint, args.overrides)
+    if args.study == "differ":
+        return differ(args.run, args.checkpoint, args.against, args.target, args.overrides)
     if args.study == "values":
         return values(args.run, args.checkpoint, args.overrides)
     if args.study == "critical":
