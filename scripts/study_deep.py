@@ -374,6 +374,17 @@ def environment(run_dir: Path, checkpoint: str, extra: list[str]) -> None:
               f"{found.worst_gap:.4g}")
 
 
+def certified_score(cfg, setup, product, strategy: np.ndarray, target: str) -> float:
+    """What the pure strategy ``int [P]`` certifies at the start (``target="start"``) or as the
+    grid mean (``"grid"``), certified from those states only."""
+    sources = (np.array([product.start]) if target == "start"
+               else evaluated_states(setup.grid, product))
+    certified = certified_probability(product, strategy, sources=sources,
+                                      backend=cfg.exact.backend)
+    return (certified[product.start] if target == "start"
+            else grid_mean(grid_table(setup.grid, product, certified)))
+
+
 def critical(run_dir: Path, checkpoint: str, target: str, extra: list[str]) -> None:
     cfg, setup, product, config, env, learner = load_run(run_dir, checkpoint, extra)
     strategy = learner.strategy(env)
@@ -381,18 +392,12 @@ def critical(run_dir: Path, checkpoint: str, target: str, extra: list[str]) -> N
     solution = solve_discounted(product)
     q_star, v_star = solution.q_values, solution.values
     best = solution.strategy
-    sources = (np.array([product.start]) if target == "start"
-               else evaluated_states(setup.grid, product))
 
     def score(corrected) -> float:
-        """What the strategy certifies with ``corrected`` states playing the exact optimum:
-        at the start, or the grid mean (``target``)."""
+        """What the strategy certifies with ``corrected`` states playing the exact optimum."""
         fixed = strategy.copy()
         fixed[corrected] = best[corrected]
-        certified = certified_probability(product, fixed, sources=sources,
-                                          backend=cfg.exact.backend)
-        return (certified[product.start] if target == "start"
-                else grid_mean(grid_table(setup.grid, product, certified)))
+        return certified_score(cfg, setup, product, fixed, target)
 
     states = np.arange(product.num_states)
     gap = v_star - q_star[states, strategy]
@@ -440,14 +445,9 @@ def differ(run_dir: Path, checkpoint: str, against: str, target: str, extra: lis
     strategy, other_strategy = first.strategy(env), other.strategy(env)  # [P] each
     learned, other_learned = first.q_values(every).numpy(), other.q_values(every).numpy()
     q_star = solve_discounted(product).q_values
-    sources = (np.array([product.start]) if target == "start"
-               else evaluated_states(setup.grid, product))
 
     def score(played) -> float:
-        certified = certified_probability(product, played, sources=sources,
-                                          backend=cfg.exact.backend)
-        return (certified[product.start] if target == "start"
-                else grid_mean(grid_table(setup.grid, product, certified)))
+        return certified_score(cfg, setup, product, played, target)
 
     def switched(states) -> np.ndarray:
         played = strategy.copy()
