@@ -11,7 +11,9 @@ Files in the run directory:
   ``charts/q_start``, ``eval/certified_probability`` (at the start state),
   ``eval/best_certified_probability``, ``eval/certified_grid_mean``, ``eval/wrong_states`` and
   ``eval/worst_gap`` (the greedy strategy against the exact discounted game, where plays from the
-  start go), ``eval/grid_wrong_states`` (where plays from any grid cell go), ``eval/seconds``
+  start go), ``eval/grid_wrong_states`` (where plays from any grid cell go), ``eval/value_ratio``
+  (median learned / exact discounted value of the greedy action at the live controller states:
+  whether the values have caught up), ``eval/seconds``
   (the certification's wall time), ``eval/mixed_certified_probability/tolerance_τ``, the
   strategy figure at every evaluation, and the hyper-parameters.
 * ``checkpoint.pt`` (latest, atomic: learner state, env state, generators, history, and the
@@ -30,6 +32,7 @@ Core packages never import this module.
 from __future__ import annotations
 
 import logging
+import math
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -128,11 +131,13 @@ def _train(cfg: DictConfig, out_dir: Path) -> dict:
         if cfg.train.figure_every_eval:
             scalars.image("eval/strategy", figures.strategy_path, result.env_steps)
         log.info("evaluation at %s env steps: certified %.4f at the start (optimum %s), grid "
-                 "mean %.4f, %s wrong states (%s from the grid's cells) (%.1f s)",
+                 "mean %.4f, %s wrong states (%s from the grid's cells), values %s of the "
+                 "exact (%.1f s)",
                  f"{result.env_steps:,}", result.start,
                  "unknown" if bounds is None else f"{evaluator.optimum:.4f}", result.grid_mean,
                  "?" if result.wrong_states is None else result.wrong_states,
                  "?" if result.grid_wrong_states is None else result.grid_wrong_states,
+                 f"{result.value_ratio:.2f}" if math.isfinite(result.value_ratio) else "?",
                  result.seconds)
 
     def certify(snapshot, state_then) -> None:
@@ -242,7 +247,8 @@ def _train(cfg: DictConfig, out_dir: Path) -> dict:
                      "final_check": None if final_check is None else final_check.as_dict(),
                      "wrong_states": final.wrong_states,
                      "grid_wrong_states": final.grid_wrong_states,
-                     "worst_gap": final.worst_gap, "mixed_certified_probability": final.mixed},
+                     "worst_gap": final.worst_gap, "value_ratio": final.value_ratio,
+                     "mixed_certified_probability": final.mixed},
         "grid": {"certified_probability": final.grid, "optimum_lower": evaluator.optimum_grid,
                  "certified_mean": final.grid_mean, "optimum_mean": evaluator.optimum_grid_mean},
         "history": record.history,

@@ -146,3 +146,36 @@ def test_value_ratios_compare_learned_with_exact_values_at_live_controller_state
     assert len(halved) == live.sum() and np.allclose(halved, 0.5)  # the others never count
     with pytest.raises(ValueError, match=r"must be \[P\]"):
         value_ratios(product, exact[:-1], exact)
+
+
+def test_every_evaluation_reports_how_far_the_values_have_caught_up(adversary):
+    from types import SimpleNamespace
+
+    import torch
+
+    evaluator, best = adversary
+    exact_q = np.nan_to_num(evaluator.exact_q, nan=-1.0)  # [P, A*]
+
+    class ExactTimes:
+        """A learner whose Q-values are the exact ones times ``factor`` (its greedy: the best)."""
+
+        env_steps = 7
+
+        def __init__(self, factor):
+            self.factor = factor
+
+        def strategy(self, env, tolerance=0.0):
+            return best
+
+        def q_values(self, states):
+            return torch.as_tensor(exact_q)[states] * self.factor
+
+    env = SimpleNamespace(device=torch.device("cpu"))
+    for factor in (1.0, 0.75):
+        result = evaluator(ExactTimes(factor), env)
+        assert result.value_ratio == pytest.approx(factor)
+    record = Record()
+    record.add(result)
+    assert record.history[0]["value_ratio"] == pytest.approx(0.75)
+    # a snapshot without values (e.g. one saved in a checkpoint before they were read) has none
+    assert np.isnan(evaluator.certify(Snapshot(0, best, best, {})).value_ratio)

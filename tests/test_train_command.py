@@ -7,6 +7,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -66,9 +67,10 @@ def test_writes_results_checkpoints_and_tensorboard(tmp_path):
             images += len(accumulator.Images("eval/strategy"))
     assert {"losses/td_loss", "charts/epsilon", "charts/SPS", "charts/q_start",
             "eval/certified_probability", "eval/wrong_states", "eval/worst_gap",
-            "eval/grid_wrong_states",
+            "eval/grid_wrong_states", "eval/value_ratio",
             "eval/seconds", "eval/mixed_certified_probability/tolerance_0.001"} <= tags
     assert all(0 <= h["mixed_certified_probability"]["0.001"] <= 1 for h in data["history"])
+    assert all(np.isfinite(h["value_ratio"]) for h in data["history"])
     assert images == len(data["history"])  # every evaluation, the final one included
 
 

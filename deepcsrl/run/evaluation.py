@@ -19,12 +19,13 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 
 import numpy as np
+import torch
 
 from deepcsrl.envs import BatchedProductEnv
 from deepcsrl.errors import SolverError
 from deepcsrl.exact import OptimumBounds, certified_probability
 from deepcsrl.exact import q_values as exact_q_values
-from deepcsrl.exact.diagnose import diagnose_strategy
+from deepcsrl.exact.diagnose import diagnose_strategy, value_ratios
 from deepcsrl.experiment import Setup, evaluated_states, grid_mean, grid_table
 from deepcsrl.processes import Parcel
 from deepcsrl.product import ProductGame
@@ -45,6 +46,9 @@ class Snapshot:
     mixed: dict
     tolerance: float = 0.0
     """The run's strategy's: 0.0 where it is the greedy one."""
+    greedy_values: np.ndarray | None = None
+    """The learner's unscaled Q of its greedy action at every state, ``float [P]`` (for
+    ``value_ratio``; None: not read)."""
 
 
 @dataclass
@@ -74,6 +78,11 @@ class Evaluation:
     plays from other cells go, which is what lowers the grid mean."""
     tolerance: float = 0.0
     """The certified strategy's tolerance (:class:`Snapshot`): 0.0 for the greedy one."""
+    value_ratio: float = float("nan")
+    """Median of learned / exact discounted value of the greedy action at the live controller
+    states (:func:`~deepcsrl.exact.diagnose.value_ratios`): how far the learner's values have
+    caught up; nan without the optimum. Far below 1, moves whose exact values are close are
+    ranked by which has caught up, not by their values."""
 
 
 class Evaluator:
@@ -86,9 +95,10 @@ class Evaluator:
         self.tolerance, self.report_tolerances = float(tolerance), list(report_tolerances)
         if bounds is None:
             self.exact_q, self.optimum, self.optimum_grid = None, float("nan"), None
-            self.optimum_grid_mean = float("nan")
-        else:
-            self.exact_q = exact_q_values(bounds.product, bounds.attempts[0].solution.values)
+            self.optimum_grid_mean, self.exact_values = float("nan"), None
+        else:  # the discounted game's at the configured discounts, which the learners learn
+            self.exact_values = bounds.attempts[0].solution.values  # [P]
+            self.exact_q = exact_q_values(bounds.product, self.exact_values)
             self.optimum = float(bounds.lower[bounds.product.start])
             self.optimum_grid = grid_table(setup.grid, bounds.product, bounds.lower)
             self.optimum_grid_mean = grid_mean(self.optimum_grid)
@@ -108,10 +118,15 @@ class Evaluator:
     def snapshot(self, learner, env: BatchedProductEnv) -> Snapshot:
         """The strategies an evaluation certifies, read from the learner now (cheap)."""
         greedy = learner.strategy(env)
+        values = None
+        if self.exact_values is not None:
+            q = learner.q_values(torch.arange(self.product.num_states, device=env.device))
+            values = q.gather(1, torch.as_tensor(greedy, device=q.device)[:, None])[:, 0]
+            values = values.cpu().numpy()  # [P]
         return Snapshot(learner.env_steps, greedy,
                         learner.strategy(env, self.tolerance) if self.tolerance > 0 else greedy,
                         {str(tau): learner.strategy(env, tau) for tau in self.report_tolerances},
-                        self.tolerance)
+                        self.tolerance, values)
 
     def certify(self, snapshot: Snapshot) -> Evaluation:
         """Certify a snapshot (in this process or a :class:`BackgroundCertifier`'s). A strategy
@@ -135,13 +150,17 @@ class Evaluator:
         table = grid_table(self.setup.grid, product, certified)  # None cells where nan
         mixed = {} if error else {tau: self._mixed(tau, strategy)
                                   for tau, strategy in snapshot.mixed.items()}
+        ratio = float("nan")
+        if self.exact_values is not None and snapshot.greedy_values is not None:
+            ratios = value_ratios(product, snapshot.greedy_values, self.exact_values)
+            ratio = float(np.median(ratios)) if len(ratios) else float("nan")
         return Evaluation(snapshot.env_steps, snapshot.strategy, certified,
                           float(certified[product.start]), table, grid_mean(table),
                           None if diagnosis is None else diagnosis.wrong_states,
                           float("nan") if diagnosis is None else diagnosis.worst_gap,
                           mixed, time.perf_counter() - started, error,
                           None if grid_diagnosis is None else grid_diagnosis.wrong_states,
-                          snapshot.tolerance)
+                          snapshot.tolerance, ratio)
 
     def _mixed(self, tau: str, strategy: np.ndarray) -> float:
         """Certified probability at the start of the mixed strategy at ``tau`` (nan on failure)."""
@@ -271,6 +290,7 @@ class Record:
                              "grid_wrong_states": evaluation.grid_wrong_states,
                              "mixed_certified_probability": evaluation.mixed,
                              "tolerance": evaluation.tolerance,
+                             "value_ratio": evaluation.value_ratio,
                              **({"error": evaluation.error} if evaluation.error else {})})
         if may_be_best and evaluation.start > self.best["certified_probability"]:
             self.best = {"certified_probability": evaluation.start,

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 
@@ -44,6 +45,8 @@ class ScalarLogger:
             self.writer.add_scalar("eval/worst_gap", result.worst_gap, step)
         if result.grid_wrong_states is not None:
             self.writer.add_scalar("eval/grid_wrong_states", result.grid_wrong_states, step)
+        if math.isfinite(result.value_ratio):
+            self.writer.add_scalar("eval/value_ratio", result.value_ratio, step)
         for tau, value in result.mixed.items():
             self.writer.add_scalar(f"eval/mixed_certified_probability/tolerance_{tau}", value,
                                    step)
