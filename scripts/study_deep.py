@@ -374,6 +374,13 @@ def environment(run_dir: Path, checkpoint: str, extra: list[str]) -> None:
               f"{found.worst_gap:.4g}")
 
 
+def move(product, state: int, action: int, q_star: np.ndarray, *learned: np.ndarray) -> str:
+    """``action`` at ``state`` with its exact Q and its Q in each learned ``[P, A*]`` table."""
+    values = ", then ".join(f"{q[state, action]:.4f}" for q in learned)
+    return (f"{product.action_name(state, action)} (exact {q_star[state, action]:.4f}, "
+            f"learned {values})")
+
+
 def certified_score(cfg, setup, product, strategy: np.ndarray, target: str) -> float:
     """What the pure strategy ``int [P]`` certifies at the start (``target="start"``) or as the
     grid mean (``"grid"``), certified from those states only."""
@@ -417,11 +424,9 @@ def critical(run_dir: Path, checkpoint: str, target: str, extra: list[str]) -> N
     print(f"  {len(needed)} corrections alone reach {optimum:.4f} ({calls} certifications "
           f"to find them):")
     for s in needed:
-        a, b = strategy[s], best[s]
-        print(f"    {product.describe(s)}: plays {product.action_name(s, a)} (exact "
-              f"{q_star[s, a]:.4f}, learned {learned[s, a]:.4f}), best "
-              f"{product.action_name(s, b)} (exact {q_star[s, b]:.4f}, learned "
-              f"{learned[s, b]:.4f}); relative gap {relative[s]:.3g}")
+        print(f"    {product.describe(s)}: plays {move(product, s, strategy[s], q_star, learned)}"
+              f", best {move(product, s, best[s], q_star, learned)}; relative gap "
+              f"{relative[s]:.3g}")
 
 
 def values(run_dir: Path, checkpoint: str, extra: list[str]) -> None:
@@ -467,11 +472,9 @@ def differ(run_dir: Path, checkpoint: str, against: str, target: str, extra: lis
                                         lambda trial: score(switched(trial)) >= goal - 1e-9)
     print(f"  {len(needed)} of them alone give at least {goal:.4f} ({calls} certifications):")
     for s in needed:
-        a, b = strategy[s], other_strategy[s]
-        print(f"    {product.describe(s)}: {product.action_name(s, a)} (exact {q_star[s, a]:.4f}, "
-              f"learned {learned[s, a]:.4f}, then {other_learned[s, a]:.4f}) instead of "
-              f"{product.action_name(s, b)} (exact {q_star[s, b]:.4f}, learned "
-              f"{learned[s, b]:.4f}, then {other_learned[s, b]:.4f})")
+        both = (learned, other_learned)
+        print(f"    {product.describe(s)}: {move(product, s, strategy[s], q_star, *both)} "
+              f"instead of {move(product, s, other_strategy[s], q_star, *both)}")
 
 
 def main() -> None:
